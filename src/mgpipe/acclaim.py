@@ -1,0 +1,657 @@
+"""Acclaim ASF (skeleton) and AMC (motion) reading and writing.
+
+AMC bodies are parsed column-wise with numpy (one pass per bone over all frames); only when that
+fast path finds something irregular does the careful line-by-line parser run, and it is the one
+that names the offending line. Valid files never pay for the careful parser.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import atomic_path
+from .errors import InputError, shorten
+
+ROTATION_DOFS = ("rx", "ry", "rz")
+TRANSLATION_DOFS = ("tx", "ty", "tz")
+ALL_DOFS = ROTATION_DOFS + TRANSLATION_DOFS + ("l",)
+ROOT = "root"
+
+
+@dataclass
+class Bone:
+    """One ASF bone. ``direction`` is a unit vector in the global rest frame; ``axis`` is in degrees."""
+
+    name: str
+    direction: np.ndarray
+    length: float
+    axis: np.ndarray
+    axis_order: str = "XYZ"
+    dof: tuple[str, ...] = ()
+    limits: list[tuple[float, float]] = field(default_factory=list)
+    id: int | None = None
+
+
+@dataclass
+class Skeleton:
+    """A parsed ASF. ``bones`` excludes the root; ``order`` lists bones parent-before-child."""
+
+    name: str
+    bones: dict[str, Bone]
+    parents: dict[str, str]
+    children: dict[str, list[str]]
+    root_order: tuple[str, ...]
+    root_axis: str
+    root_position: np.ndarray
+    root_orientation: np.ndarray
+    length_unit: float = 1.0
+    mass_unit: float = 1.0
+    angle_unit: str = "deg"
+    version: str = "1.10"
+    documentation: str = ""
+    text: str = ""
+    path: str = ""
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Root first, then every bone with its parent earlier in the list."""
+        out = [ROOT]
+        stack = list(reversed(self.children.get(ROOT, [])))
+        while stack:
+            b = stack.pop()
+            out.append(b)
+            stack.extend(reversed(self.children.get(b, [])))
+        return out
+
+    @property
+    def amc_bones(self) -> list[str]:
+        """Bones that an AMC frame must name: the root and every bone with dofs, in ASF order."""
+        return [ROOT] + [b.name for b in self.bones.values() if b.dof]
+
+    def dof_count(self, bone: str) -> int:
+        return len(self.root_order) if bone == ROOT else len(self.bones[bone].dof)
+
+    def dofs_of(self, bone: str) -> tuple[str, ...]:
+        if bone == ROOT:
+            return tuple(d.lower() for d in self.root_order)
+        return self.bones[bone].dof
+
+    @property
+    def meters_per_unit(self) -> float:
+        """ASF ``length`` is the multiplier applied to inches: 0.45 ⇒ 1 unit = 0.0254/0.45 m."""
+        return 0.0254 / self.length_unit
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(self.text.encode("utf-8")).hexdigest()
+
+
+@dataclass
+class Motion:
+    """A parsed AMC: raw channel values exactly as in the file, in the file's angle unit.
+
+    ``channels[:, k]`` is dof ``channel_dofs[k]`` of bone ``channel_bones[k]``; ``bone_order`` is
+    the order bones appear in each frame (kept so a written file reads like the source).
+    """
+
+    channels: np.ndarray
+    channel_bones: list[str]
+    channel_dofs: list[str]
+    bone_order: list[str]
+    frame_numbers: np.ndarray
+    angle_unit: str = "deg"
+    header: list[str] = field(default_factory=list)
+    path: str = ""
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.channels.shape[0])
+
+    def bone_channels(self, bone: str) -> np.ndarray:
+        """(frames × dofs) values of one bone, columns in the bone's dof order."""
+        idx = [k for k, b in enumerate(self.channel_bones) if b == bone]
+        return self.channels[:, idx]
+
+
+# --------------------------------------------------------------------------------------------
+# reading text
+
+
+def _read_text(path: str | os.PathLike, kind: str) -> str:
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise InputError(p, None, f"expected an existing {kind} file", "found no such file") from None
+    except IsADirectoryError:
+        raise InputError(p, None, f"expected a {kind} file", "found a directory") from None
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raw = raw[3:]
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = raw[: e.start].count(b"\n") + 1
+        raise InputError(p, line, f"expected a text {kind} file", "found binary data") from None
+    if "\x00" in text:
+        line = text[: text.index("\x00")].count("\n") + 1
+        raise InputError(p, line, f"expected a text {kind} file", "found binary data (NUL byte)")
+    return text
+
+
+def _float(tok: str, path: str, line: int, what: str) -> float:
+    try:
+        v = float(tok)
+    except ValueError:
+        raise InputError(path, line, f"expected a number for {what}", f"found {shorten(tok)}") from None
+    return v
+
+
+def _finite(tok: str, path: str, line: int, what: str) -> float:
+    v = _float(tok, path, line, what)
+    if not np.isfinite(v):
+        raise InputError(path, line, f"expected a finite number for {what}", f"found {shorten(tok)}")
+    return v
+
+
+def _limit_value(tok: str, path: str, line: int) -> float:
+    t = tok.lower()
+    if t in ("inf", "+inf", "infinity"):
+        return float("inf")
+    if t in ("-inf", "-infinity"):
+        return float("-inf")
+    return _finite(tok, path, line, "a limit")
+
+
+# --------------------------------------------------------------------------------------------
+# ASF
+
+
+_SECTIONS = (":version", ":name", ":units", ":documentation", ":root", ":bonedata", ":hierarchy")
+
+
+def parse_asf(path: str | os.PathLike) -> Skeleton:
+    """Read an Acclaim ASF skeleton, validating the hierarchy and each bone's dof/limits."""
+    path = str(path)
+    return parse_asf_text(_read_text(path, "ASF"), path)
+
+
+def parse_asf_text(text: str, path: str = "<asf>") -> Skeleton:
+    """Parse ASF text already in memory (e.g. the copy stored in a clip's HDF5)."""
+    lines = text.splitlines()
+    if not any(ln.strip() and not ln.lstrip().startswith("#") for ln in lines):
+        raise InputError(path, 1, "expected an ASF skeleton (':version', ':root', ':bonedata', "
+                         "':hierarchy')", "found an empty file")
+
+    sections: dict[str, list[tuple[int, str]]] = {}
+    section_line: dict[str, int] = {}
+    current: str | None = None
+    for no, ln in enumerate(lines, 1):
+        s = ln.strip()
+        if not s or s.startswith("#"):
+            continue
+        if s.startswith(":"):
+            key, _, rest = s.partition(" ")
+            key = key.lower()
+            if key not in _SECTIONS:
+                raise InputError(path, no, "expected an ASF section keyword (" + ", ".join(_SECTIONS)
+                                 + ")", f"found {shorten(key)}")
+            if key in sections:
+                raise InputError(path, no, f"expected one {key} section", "found a second one")
+            current = key
+            section_line[key] = no
+            sections[key] = [(no, rest.strip())] if rest.strip() else []
+            continue
+        if current is None:
+            raise InputError(path, no, "expected an ASF section keyword such as ':version'",
+                             f"found {shorten(s)}")
+        sections[current].append((no, s))
+
+    last_line = len(lines)
+    for key in (":root", ":bonedata", ":hierarchy"):
+        if key not in sections:
+            raise InputError(path, last_line, f"expected a {key} section", "found none")
+
+    version = sections.get(":version", [(0, "1.10")])
+    version = version[0][1] if version else "1.10"
+    name = sections.get(":name", [(0, "")])
+    name = name[0][1] if name else ""
+
+    length_unit, mass_unit, angle_unit = 1.0, 1.0, "deg"
+    for no, s in sections.get(":units", []):
+        toks = s.split()
+        if len(toks) != 2:
+            raise InputError(path, no, "expected '<unit> <value>' under :units", f"found {shorten(s)}")
+        key, val = toks[0].lower(), toks[1]
+        if key == "length":
+            length_unit = _finite(val, path, no, "the length unit")
+            if length_unit <= 0:
+                raise InputError(path, no, "expected a positive length unit", f"found {val}")
+        elif key == "mass":
+            mass_unit = _finite(val, path, no, "the mass unit")
+        elif key == "angle":
+            v = val.lower()
+            if v in ("deg", "degree", "degrees"):
+                angle_unit = "deg"
+            elif v in ("rad", "radian", "radians"):
+                angle_unit = "rad"
+            else:
+                raise InputError(path, no, "expected angle unit 'deg' or 'rad'", f"found {shorten(val)}")
+    to_deg = 1.0 if angle_unit == "deg" else 180.0 / np.pi
+    documentation = "\n".join(s for _, s in sections.get(":documentation", []))
+
+    # :root
+    root_order: tuple[str, ...] | None = None
+    root_axis = "XYZ"
+    root_position = np.zeros(3)
+    root_orientation = np.zeros(3)
+    for no, s in sections[":root"]:
+        toks = s.split()
+        key = toks[0].lower()
+        if key == "order":
+            order = tuple(t.upper() for t in toks[1:])
+            bad = [t for t in order if t.lower() not in ROTATION_DOFS + TRANSLATION_DOFS]
+            if bad or len(set(order)) != len(order) or not order:
+                raise InputError(path, no, "expected root order of distinct TX TY TZ RX RY RZ",
+                                 f"found {shorten(' '.join(toks[1:]))}")
+            root_order = order
+        elif key == "axis":
+            root_axis = _axis_order(toks[1] if len(toks) > 1 else "", path, no)
+        elif key in ("position", "orientation"):
+            if len(toks) != 4:
+                raise InputError(path, no, f"expected 3 numbers after root {key}",
+                                 f"found {len(toks) - 1}")
+            vals = np.array([_finite(t, path, no, f"root {key}") for t in toks[1:]])
+            if key == "position":
+                root_position = vals
+            else:
+                root_orientation = vals * to_deg
+        else:
+            raise InputError(path, no, "expected 'order', 'axis', 'position' or 'orientation' in :root",
+                             f"found {shorten(toks[0])}")
+    if root_order is None:
+        raise InputError(path, section_line[":root"], "expected an 'order' line in :root", "found none")
+
+    bones = _parse_bonedata(sections[":bonedata"], path, to_deg, section_line[":bonedata"])
+    parents, children = _parse_hierarchy(sections[":hierarchy"], bones, path, section_line[":hierarchy"])
+
+    return Skeleton(name=name, bones=bones, parents=parents, children=children,
+                    root_order=root_order, root_axis=root_axis, root_position=root_position,
+                    root_orientation=root_orientation, length_unit=length_unit,
+                    mass_unit=mass_unit, angle_unit=angle_unit, version=version,
+                    documentation=documentation, text=text, path=path)
+
+
+def _axis_order(tok: str, path: str, no: int) -> str:
+    t = tok.upper()
+    if len(t) != 3 or sorted(t) != ["X", "Y", "Z"]:
+        raise InputError(path, no, "expected an axis order such as XYZ", f"found {shorten(tok)}")
+    return t
+
+
+def _parse_bonedata(items: list[tuple[int, str]], path: str, to_deg: float,
+                    start: int) -> dict[str, Bone]:
+    bones: dict[str, Bone] = {}
+    i = 0
+    while i < len(items):
+        no, s = items[i]
+        if s.lower() != "begin":
+            raise InputError(path, no, "expected 'begin' of a bone in :bonedata", f"found {shorten(s)}")
+        begin_line = no
+        fields: dict[str, object] = {}
+        limits: list[tuple[float, float]] = []
+        limits_line = None
+        i += 1
+        closed = False
+        while i < len(items):
+            no, s = items[i]
+            toks = s.split()
+            key = toks[0].lower()
+            if key == "end":
+                closed = True
+                i += 1
+                break
+            if key == "begin":
+                raise InputError(path, no, "expected 'end' of the previous bone", "found 'begin'")
+            if key == "id":
+                fields["id"] = int(_finite(toks[1], path, no, "bone id")) if len(toks) > 1 else None
+            elif key == "name":
+                if len(toks) != 2:
+                    raise InputError(path, no, "expected 'name <bone>'", f"found {shorten(s)}")
+                fields["name"] = toks[1]
+            elif key == "direction":
+                if len(toks) != 4:
+                    raise InputError(path, no, "expected 3 numbers after direction", f"found {len(toks) - 1}")
+                fields["direction"] = np.array([_finite(t, path, no, "direction") for t in toks[1:]])
+            elif key == "length":
+                if len(toks) != 2:
+                    raise InputError(path, no, "expected one number after length", f"found {len(toks) - 1}")
+                fields["length"] = _finite(toks[1], path, no, "length")
+            elif key == "axis":
+                if len(toks) != 5:
+                    raise InputError(path, no, "expected 'axis <a> <b> <c> <order>'", f"found {shorten(s)}")
+                fields["axis"] = np.array([_finite(t, path, no, "axis") for t in toks[1:4]]) * to_deg
+                fields["axis_order"] = _axis_order(toks[4], path, no)
+            elif key == "dof":
+                dof = tuple(t.lower() for t in toks[1:])
+                bad = [t for t in dof if t not in ALL_DOFS]
+                if bad or len(set(dof)) != len(dof):
+                    raise InputError(path, no, "expected distinct dofs among rx ry rz tx ty tz l",
+                                     f"found {shorten(' '.join(toks[1:]))}")
+                fields["dof"] = dof
+                fields["dof_line"] = no
+            elif key == "limits" or s.startswith("("):
+                body = s[len("limits"):] if key == "limits" else s
+                if key == "limits":
+                    limits_line = no
+                for pair in re.findall(r"\(([^)]*)\)", body) or [None]:
+                    if pair is None:
+                        raise InputError(path, no, "expected '(min max)' limits", f"found {shorten(s)}")
+                    vals = pair.split()
+                    if len(vals) != 2:
+                        raise InputError(path, no, "expected two values in a limits pair",
+                                         f"found {shorten('(' + pair + ')')}")
+                    limits.append((_limit_value(vals[0], path, no), _limit_value(vals[1], path, no)))
+            elif key in ("bodymass", "cofmass"):
+                pass
+            else:
+                raise InputError(path, no, "expected a bone field (id, name, direction, length, axis, "
+                                 "dof, limits)", f"found {shorten(toks[0])}")
+            i += 1
+        if not closed:
+            raise InputError(path, items[-1][0], f"expected 'end' of the bone begun at line {begin_line}",
+                             "found the end of :bonedata")
+        for req in ("name", "direction", "length", "axis"):
+            if req not in fields:
+                raise InputError(path, begin_line, f"expected '{req}' in the bone begun here", "found none")
+        name = str(fields["name"])
+        if name == ROOT:
+            raise InputError(path, begin_line, "expected a bone other than 'root' in :bonedata",
+                             "found 'root'")
+        if name in bones:
+            raise InputError(path, begin_line, f"expected bone names to be unique", f"found {name!r} twice")
+        dof = tuple(fields.get("dof", ()))  # type: ignore[arg-type]
+        if limits and len(limits) != len(dof):
+            raise InputError(path, limits_line or begin_line,
+                             f"expected {len(dof)} limits for the {len(dof)} dofs of {name!r}",
+                             f"found {len(limits)}")
+        direction = np.asarray(fields["direction"], dtype=float)
+        norm = np.linalg.norm(direction)
+        if norm > 0:
+            direction = direction / norm
+        bones[name] = Bone(name=name, direction=direction, length=float(fields["length"]),  # type: ignore[arg-type]
+                           axis=np.asarray(fields["axis"], dtype=float), axis_order=str(fields["axis_order"]),
+                           dof=dof, limits=limits, id=fields.get("id"))  # type: ignore[arg-type]
+    if not bones:
+        raise InputError(path, start, "expected at least one bone in :bonedata", "found none")
+    return bones
+
+
+def _parse_hierarchy(items: list[tuple[int, str]], bones: dict[str, Bone], path: str,
+                     start: int) -> tuple[dict[str, str], dict[str, list[str]]]:
+    parents: dict[str, str] = {}
+    parent_line: dict[str, int] = {}
+    children: dict[str, list[str]] = {}
+    for no, s in items:
+        toks = s.split()
+        if toks[0].lower() in ("begin", "end"):
+            continue
+        parent, kids = toks[0], toks[1:]
+        for b in [parent] + kids:
+            if b != ROOT and b not in bones:
+                raise InputError(path, no, "expected a bone defined in :bonedata", f"found {shorten(b)}")
+        if not kids:
+            raise InputError(path, no, f"expected children after {parent!r}", "found none")
+        for k in kids:
+            if k == ROOT:
+                raise InputError(path, no, "expected 'root' to have no parent", f"found it under {parent!r}")
+            if k in parents:
+                raise InputError(path, no, f"expected one parent for {k!r}",
+                                 f"found {parents[k]!r} (line {parent_line[k]}) and {parent!r}")
+            parents[k] = parent
+            parent_line[k] = no
+            children.setdefault(parent, []).append(k)
+    # cycle / reachability
+    for b in parents:
+        seen = {b}
+        p = parents[b]
+        while p != ROOT:
+            if p in seen:
+                raise InputError(path, parent_line[b], "expected a tree under 'root'",
+                                 f"found a cycle through {b!r}")
+            seen.add(p)
+            if p not in parents:
+                break
+            p = parents[p]
+    reached = {ROOT}
+    stack = [ROOT]
+    while stack:
+        for k in children.get(stack.pop(), []):
+            if k not in reached:
+                reached.add(k)
+                stack.append(k)
+    missing = [b for b in bones if b not in reached]
+    if missing:
+        cyclic = [b for b in missing if b in parents]
+        if cyclic:
+            raise InputError(path, parent_line[cyclic[0]], "expected a tree under 'root'",
+                             f"found a cycle through {cyclic[0]!r}")
+        raise InputError(path, start, "expected every bone reachable from 'root' in :hierarchy",
+                         f"found {', '.join(map(repr, missing[:5]))} unreachable")
+    return parents, children
+
+
+# --------------------------------------------------------------------------------------------
+# AMC
+
+
+def parse_amc(path: str | os.PathLike, skeleton: Skeleton) -> Motion:
+    """Read an AMC against its skeleton. Values stay in the file's unit (see ``Motion.angle_unit``)."""
+    path = str(path)
+    text = _read_text(path, "AMC")
+    lines = text.splitlines()
+    header, angle_unit, body_start = _amc_header(lines, path)
+    motion = _parse_amc_fast(lines, body_start, skeleton, path)
+    if motion is None:
+        motion = _parse_amc_careful(lines, body_start, skeleton, path)
+    motion.angle_unit = angle_unit
+    motion.header = header
+    motion.path = path
+    return motion
+
+
+def _is_int(s: str) -> bool:
+    return s.isdigit() or (s[:1] in "+-" and s[1:].isdigit())
+
+
+def _amc_header(lines: list[str], path: str) -> tuple[list[str], str, int]:
+    header: list[str] = []
+    angle_unit = "deg"
+    for i, ln in enumerate(lines):
+        s = ln.strip()
+        if not s:
+            continue
+        if s.startswith("#"):
+            header.append(s)
+            continue
+        if s.startswith(":"):
+            key = s.split()[0].upper()
+            if key == ":RADIANS":
+                angle_unit = "rad"
+            elif key == ":DEGREES":
+                angle_unit = "deg"
+            elif key == ":FULLY-SPECIFIED":
+                pass
+            else:
+                raise InputError(path, i + 1, "expected ':FULLY-SPECIFIED', ':DEGREES' or ':RADIANS'",
+                                 f"found {shorten(key)}")
+            continue
+        if _is_int(s):
+            return header, angle_unit, i
+        raise InputError(path, i + 1, "expected a frame number after the AMC header", f"found {shorten(s)}")
+    if not any(ln.strip() for ln in lines):
+        raise InputError(path, 1, "expected an AMC motion (':FULLY-SPECIFIED' and frames)",
+                         "found an empty file")
+    raise InputError(path, len(lines), "expected at least one frame", "found the end of the file")
+
+
+def _channel_layout(order: list[str], skeleton: Skeleton) -> tuple[list[str], list[str]]:
+    cb: list[str] = []
+    cd: list[str] = []
+    for b in order:
+        for d in skeleton.dofs_of(b):
+            cb.append(b)
+            cd.append(d)
+    return cb, cd
+
+
+def _parse_amc_fast(lines: list[str], start: int, skeleton: Skeleton, path: str) -> Motion | None:
+    """Column-wise parse assuming every frame repeats the first frame's layout; None if it does not."""
+    body = lines[start:]
+    while body and not body[-1].strip():
+        body.pop()
+    expected = set(skeleton.amc_bones)
+    stride = len(expected) + 1
+    if len(body) < stride or len(body) % stride:
+        return None
+    order = [ln.split(None, 1)[0] if ln.strip() else "" for ln in body[1:stride]]
+    if set(order) != expected or len(order) != len(expected):
+        return None
+    n = len(body) // stride
+    try:
+        frames = np.array(body[0::stride], dtype=np.int64)
+    except ValueError:
+        return None
+    if frames[0] < 0 or not np.array_equal(frames, np.arange(frames[0], frames[0] + n)):
+        return None
+    cols = []
+    for k, bone in enumerate(order):
+        nd = skeleton.dof_count(bone)
+        toks = " ".join(body[k + 1::stride]).split()
+        if len(toks) != n * (nd + 1) or toks[0::nd + 1] != [bone] * n:
+            return None
+        del toks[0::nd + 1]
+        try:
+            vals = np.array(toks, dtype=np.float64).reshape(n, nd)
+        except ValueError:
+            return None
+        cols.append(vals)
+    channels = np.concatenate(cols, axis=1) if cols else np.zeros((n, 0))
+    if not np.isfinite(channels).all():
+        return None
+    cb, cd = _channel_layout(order, skeleton)
+    return Motion(channels=channels, channel_bones=cb, channel_dofs=cd, bone_order=order,
+                  frame_numbers=frames)
+
+
+def _parse_amc_careful(lines: list[str], start: int, skeleton: Skeleton, path: str) -> Motion:
+    """Line-by-line parse that names the first offending line; also the benchmark's baseline."""
+    expected = skeleton.amc_bones
+    expected_set = set(expected)
+    rows: list[dict[str, list[float]]] = []
+    frames: list[int] = []
+    order: list[str] | None = None
+    current: dict[str, list[float]] | None = None
+    frame_line = 0
+
+    def close_frame(at_line: int, found: str) -> None:
+        assert current is not None
+        missing = [b for b in expected if b not in current]
+        if missing:
+            raise InputError(path, at_line, f"expected bone {missing[0]!r} in frame {frames[-1]} "
+                             f"(begun at line {frame_line})", f"found {found}")
+
+    for i in range(start, len(lines)):
+        no = i + 1
+        s = lines[i].strip()
+        if not s:
+            continue
+        if s.startswith("#") or s.startswith(":"):
+            raise InputError(path, no, "expected a frame number or a bone line", f"found {shorten(s)}")
+        toks = s.split()
+        if len(toks) == 1 and _is_int(toks[0]):
+            num = int(toks[0])
+            if current is not None:
+                close_frame(no, f"frame number {num}")
+                if order is None:
+                    order = list(current)
+            if frames and num != frames[-1] + 1:
+                raise InputError(path, no, f"expected frame number {frames[-1] + 1}", f"found {num}")
+            frames.append(num)
+            frame_line = no
+            current = {}
+            rows.append(current)
+            continue
+        bone = toks[0]
+        if current is None:
+            raise InputError(path, no, "expected a frame number", f"found {shorten(s)}")
+        if bone not in expected_set:
+            if bone in skeleton.bones:
+                raise InputError(path, no, f"expected a bone with dofs", f"found {bone!r}, which has none")
+            raise InputError(path, no, f"expected a bone of {Path(skeleton.path).name or 'the skeleton'}",
+                             f"found unknown bone {shorten(bone)}")
+        if bone in current:
+            raise InputError(path, no, f"expected {bone!r} once in frame {frames[-1]}", "found it twice")
+        nd = skeleton.dof_count(bone)
+        if len(toks) - 1 != nd:
+            raise InputError(path, no, f"expected {nd} values for {bone!r}", f"found {len(toks) - 1}")
+        current[bone] = [_finite(t, path, no, bone) for t in toks[1:]]
+    if current is None:
+        raise InputError(path, len(lines), "expected at least one frame", "found the end of the file")
+    close_frame(len(lines), "the end of the file")
+    if order is None:
+        order = list(current)
+    cb, cd = _channel_layout(order, skeleton)
+    channels = np.array([[v for b in order for v in row[b]] for row in rows], dtype=np.float64)
+    return Motion(channels=channels.reshape(len(rows), len(cb)), channel_bones=cb, channel_dofs=cd,
+                  bone_order=order, frame_numbers=np.array(frames, dtype=np.int64))
+
+
+def parse_amc_baseline(path: str | os.PathLike, skeleton: Skeleton) -> Motion:
+    """The straightforward line-by-line parser alone (for benchmarks and cross-checks)."""
+    path = str(path)
+    lines = _read_text(path, "AMC").splitlines()
+    header, angle_unit, start = _amc_header(lines, path)
+    m = _parse_amc_careful(lines, start, skeleton, path)
+    m.angle_unit, m.header, m.path = angle_unit, header, path
+    return m
+
+
+def format_amc(motion: Motion) -> str:
+    """AMC text in one ``%`` format over all values (no per-frame Python work)."""
+    header = [h for h in motion.header if h.startswith("#")]
+    head = "\n".join(header + [":FULLY-SPECIFIED", ":RADIANS" if motion.angle_unit == "rad" else ":DEGREES"])
+    parts = ["%d"]
+    for bone in motion.bone_order:
+        n = sum(1 for b in motion.channel_bones if b == bone)
+        parts.append(bone + " %.10g" * n)
+    frame_fmt = "\n".join(parts) + "\n"
+    order_idx = [k for bone in motion.bone_order for k, b in enumerate(motion.channel_bones) if b == bone]
+    vals = motion.channels[:, order_idx]
+    n = vals.shape[0]
+    table = np.empty((n, vals.shape[1] + 1), dtype=object)
+    table[:, 0] = motion.frame_numbers.astype(np.int64).tolist() if n else []
+    # Normalise -0.0 so equal motions give byte-identical files.
+    table[:, 1:] = (vals + 0.0).tolist() if n else []
+    return head + "\n" + (frame_fmt * n) % tuple(table.ravel().tolist())
+
+
+def write_amc(path: str | os.PathLike, motion: Motion) -> None:
+    """Write an AMC atomically."""
+    text = format_amc(motion)
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", encoding="ascii", newline="\n") as fh:
+            fh.write(text)
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()

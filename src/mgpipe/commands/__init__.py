@@ -1,0 +1,1 @@
+"""Subcommands of ``mgpipe``; every module here defines ``register(subparsers)``."""

@@ -1,0 +1,51 @@
+"""convert, export, info: between ASF/AMC files and the HDF5 clip store."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..acclaim import write_amc
+from ..store import convert, describe, read_clip
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("convert", help="one ASF/AMC clip → HDF5")
+    p.add_argument("asf", help="skeleton (.asf)")
+    p.add_argument("amc", help="motion (.amc)")
+    p.add_argument("-o", "--output", required=True, help="clip HDF5 to write")
+    p.add_argument("--fps", type=float, default=120.0, help="frame rate (AMC files do not say; CMU is 120)")
+    p.add_argument("--name", help="clip name (default: the AMC file's stem)")
+    p.set_defaults(func=_convert)
+
+    p = sub.add_parser("export", help="clip HDF5 → AMC (exact round trip) or BVH")
+    p.add_argument("clip", help="clip HDF5")
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("--format", choices=["amc", "bvh"], help="default: from the output's extension")
+    p.set_defaults(func=_export)
+
+    p = sub.add_parser("info", help="summarise an mgpipe HDF5 file")
+    p.add_argument("file")
+    p.set_defaults(func=_info)
+
+
+def _convert(args: argparse.Namespace) -> int:
+    convert(args.asf, args.amc, args.output, fps=args.fps, name=args.name)
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    fmt = args.format or ("bvh" if Path(args.output).suffix.lower() == ".bvh" else "amc")
+    clip = read_clip(args.clip)
+    if fmt == "amc":
+        write_amc(args.output, clip.motion)
+    else:
+        from ..bvh import write_bvh  # the BVH writer lives with the reader
+
+        write_bvh(args.output, clip.skeleton, clip.root_translation, clip.local_rotations, fps=clip.fps)
+    return 0
+
+
+def _info(args: argparse.Namespace) -> int:
+    print(describe(args.file))
+    return 0

@@ -1,0 +1,201 @@
+"""Segments: the graph's nodes, plus every frame of their clips so later stages need no clip files."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .acclaim import Motion, parse_asf_text
+from .atomic import atomic_path
+from .errors import InputError
+from .kinematics import Rig
+from .store import Clip, _dataset, _str_list, _strings, read_clip
+
+SEGMENTS_FORMAT = "mgpipe-segments"
+
+
+def cut(n_frames: int, length: int) -> list[tuple[int, int]]:
+    """Consecutive non-overlapping [start, stop) ranges of ``length``; the last absorbs the rest.
+
+    A clip shorter than ``length`` is one (short) segment; callers drop clips under Nb+1 frames.
+    """
+    k = max(n_frames // length, 1 if n_frames > 0 else 0)
+    if k == 0:
+        return []
+    starts = [i * length for i in range(k)]
+    stops = starts[1:] + [n_frames]
+    return list(zip(starts, stops))
+
+
+@dataclass
+class Segments:
+    """Nodes and the frames they index. Frame arrays concatenate all kept clips (``clip_offset``)."""
+
+    length: int
+    blend: int
+    fps: float
+    clip_names: list[str]
+    clip_files: list[str]
+    clip_sha256: list[str]
+    clip_offset: np.ndarray      # (C+1,) first row of each clip in the frame arrays
+    seg_clip: np.ndarray         # (N,) clip index
+    seg_start: np.ndarray        # (N,) first frame, within the clip
+    seg_stop: np.ndarray         # (N,) one past the last frame, within the clip
+    joint_names: list[str]
+    parents: np.ndarray
+    root_translation: np.ndarray  # (T, 3)
+    local_rotations: np.ndarray   # (T, J, 4)
+    positions: np.ndarray         # (T, J, 3)
+    asf_text: str
+    skeleton_sha256: str
+    meters_per_unit: float
+    amc_template: Motion          # channel layout, bone order, angle unit and header for writing AMC
+    fingerprint: str
+    path: str = ""
+
+    @property
+    def n(self) -> int:
+        return int(self.seg_clip.shape[0])
+
+    def rows(self, i: int) -> slice:
+        """Rows of segment i in the concatenated frame arrays."""
+        base = int(self.clip_offset[self.seg_clip[i]])
+        return slice(base + int(self.seg_start[i]), base + int(self.seg_stop[i]))
+
+    @property
+    def seg_row_start(self) -> np.ndarray:
+        return self.clip_offset[self.seg_clip] + self.seg_start
+
+    @property
+    def seg_row_stop(self) -> np.ndarray:
+        return self.clip_offset[self.seg_clip] + self.seg_stop
+
+    def natural_next(self) -> np.ndarray:
+        """(N,) index of the next segment of the same clip, -1 for a clip's last segment."""
+        nxt = np.arange(1, self.n + 1)
+        last = np.append(self.seg_clip[1:] != self.seg_clip[:-1], True)
+        nxt[last] = -1
+        return nxt
+
+    def skeleton(self):
+        return parse_asf_text(self.asf_text, f"{self.path}:/skeleton/asf")
+
+
+def fingerprint(clip_sha: list[str], length: int, blend: int) -> str:
+    h = hashlib.sha256()
+    for s in clip_sha:
+        h.update(s.encode())
+    h.update(f"L={length};Nb={blend}".encode())
+    return h.hexdigest()[:16]
+
+
+def build_segments(clip_paths: list[str | os.PathLike], length: int, blend: int,
+                   warn=None) -> tuple[list[Clip], list[list[tuple[int, int]]]]:
+    """Read clips, check they share a skeleton, cut them; clips shorter than Nb+1 are skipped."""
+    warn = warn or (lambda msg: print(f"WARNING {msg}", file=sys.stderr))
+    if not clip_paths:
+        raise InputError(None, None, "expected at least one clip HDF5 file", "found none")
+    if length < 1 or blend < 1:
+        raise InputError(None, None, "expected --length ≥ 1 and --blend ≥ 1",
+                         f"found length {length}, blend {blend}")
+    if blend > length:
+        raise InputError(None, None, f"expected --blend (Nb) ≤ --length (L)",
+                         f"found Nb={blend} > L={length}")
+    clips: list[Clip] = []
+    cuts: list[list[tuple[int, int]]] = []
+    first: Clip | None = None
+    for p in clip_paths:
+        clip = read_clip(p)
+        if first is None:
+            first = clip
+        elif clip.skeleton_sha256 != first.skeleton_sha256:
+            raise InputError(p, None, f"expected the skeleton of {first.path} (all clips of a dataset "
+                             "must share one skeleton)", "found a different skeleton")
+        if clip.n_frames < blend + 1:
+            warn(f"{p}: skipped, {clip.n_frames} frames is too short for one segment "
+                 f"(L={length}, Nb={blend})")
+            continue
+        clips.append(clip)
+        cuts.append(cut(clip.n_frames, length))
+    if not clips:
+        raise InputError(clip_paths[0], None, "expected at least one clip long enough for a segment",
+                         "found none")
+    return clips, cuts
+
+
+def write_segments(path: str | os.PathLike, clip_paths: list[str | os.PathLike], length: int,
+                   blend: int) -> Segments:
+    clips, cuts = build_segments(clip_paths, length, blend)
+    seg_clip = np.concatenate([np.full(len(c), k) for k, c in enumerate(cuts)]).astype(np.int64)
+    seg_start = np.array([a for c in cuts for a, _ in c], dtype=np.int64)
+    seg_stop = np.array([b for c in cuts for _, b in c], dtype=np.int64)
+    offset = np.concatenate([[0], np.cumsum([c.n_frames for c in clips])]).astype(np.int64)
+    shas = [c.source_sha256 for c in clips]
+    fp = fingerprint(shas, length, blend)
+    c0 = clips[0]
+    with atomic_path(path) as tmp:
+        with h5py.File(tmp, "w") as h5:
+            a = h5.attrs
+            a["format"] = SEGMENTS_FORMAT
+            a["length"] = length
+            a["blend"] = blend
+            a["fps"] = c0.fps
+            a["fingerprint"] = fp
+            a["skeleton_sha256"] = c0.skeleton_sha256
+            a["meters_per_unit"] = c0.skeleton.meters_per_unit
+            a["angle_unit"] = c0.motion.angle_unit
+            _dataset(h5, "clip_names", _strings([c.name for c in clips]))
+            _dataset(h5, "clip_files", _strings([str(c.path) for c in clips]))
+            _dataset(h5, "clip_sha256", _strings(shas))
+            _dataset(h5, "clip_offset", offset)
+            _dataset(h5, "segment_clip", seg_clip)
+            _dataset(h5, "segment_start", seg_start)
+            _dataset(h5, "segment_stop", seg_stop)
+            _dataset(h5, "joint_names", _strings(c0.joint_names))
+            _dataset(h5, "parents", Rig.from_skeleton(c0.skeleton).parents)
+            _dataset(h5, "root_translation", np.concatenate([c.root_translation for c in clips]), True)
+            _dataset(h5, "local_rotations", np.concatenate([c.local_rotations for c in clips]), True)
+            _dataset(h5, "positions", np.concatenate([c.positions for c in clips]), True)
+            _dataset(h5, "channel_bones", _strings(c0.motion.channel_bones))
+            _dataset(h5, "channel_dofs", _strings(c0.motion.channel_dofs))
+            _dataset(h5, "amc_bone_order", _strings(c0.motion.bone_order))
+            _dataset(h5, "amc_header", _strings(c0.motion.header))
+            _dataset(h5, "skeleton_asf", np.array(c0.skeleton.text, dtype=object))
+    return read_segments(path)
+
+
+def read_segments(path: str | os.PathLike) -> Segments:
+    try:
+        h5 = h5py.File(path, "r")
+    except (FileNotFoundError, OSError):
+        raise InputError(path, None, "expected a segments HDF5 file (from 'mgpipe segment')",
+                         "found none that HDF5 can open") from None
+    with h5:
+        a = h5.attrs
+        if a.get("format") != SEGMENTS_FORMAT:
+            raise InputError(path, None, f"expected an HDF5 file with format={SEGMENTS_FORMAT!r}",
+                             "found another kind of file")
+        asf = h5["skeleton_asf"][()]
+        asf = asf.decode() if isinstance(asf, bytes) else str(asf)
+        template = Motion(channels=np.zeros((0, len(h5["channel_bones"]))),
+                          channel_bones=_str_list(h5["channel_bones"]),
+                          channel_dofs=_str_list(h5["channel_dofs"]),
+                          bone_order=_str_list(h5["amc_bone_order"]),
+                          frame_numbers=np.zeros(0, dtype=np.int64),
+                          angle_unit=str(a["angle_unit"]), header=_str_list(h5["amc_header"]))
+        return Segments(length=int(a["length"]), blend=int(a["blend"]), fps=float(a["fps"]),
+                        clip_names=_str_list(h5["clip_names"]), clip_files=_str_list(h5["clip_files"]),
+                        clip_sha256=_str_list(h5["clip_sha256"]), clip_offset=h5["clip_offset"][()],
+                        seg_clip=h5["segment_clip"][()], seg_start=h5["segment_start"][()],
+                        seg_stop=h5["segment_stop"][()], joint_names=_str_list(h5["joint_names"]),
+                        parents=h5["parents"][()], root_translation=h5["root_translation"][()],
+                        local_rotations=h5["local_rotations"][()], positions=h5["positions"][()],
+                        asf_text=asf, skeleton_sha256=str(a["skeleton_sha256"]),
+                        meters_per_unit=float(a["meters_per_unit"]), amc_template=template,
+                        fingerprint=str(a["fingerprint"]), path=str(path))

@@ -1,0 +1,186 @@
+"""The HDF5 clip store: one clip per file, everything later stages need (layout: docs/formats.md)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from . import __version__
+from .acclaim import Motion, Skeleton, file_sha256, parse_amc, parse_asf, parse_asf_text
+from .atomic import atomic_path
+from .errors import InputError
+from .kinematics import Rig, forward_kinematics, motion_to_pose
+
+CLIP_FORMAT = "mgpipe-clip"
+FORMAT_VERSION = 1
+STR = h5py.string_dtype("utf-8")
+
+
+@dataclass
+class Clip:
+    """A clip read back from HDF5."""
+
+    name: str
+    skeleton: Skeleton
+    motion: Motion
+    positions: np.ndarray        # (F, J, 3) global joint positions (bone ends), ASF units
+    root_translation: np.ndarray  # (F, 3)
+    local_rotations: np.ndarray  # (F, J, 4) xyzw, joint order = joint_names
+    joint_names: list[str]
+    fps: float
+    source_sha256: str
+    skeleton_sha256: str
+    path: str = ""
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.positions.shape[0])
+
+
+def _strings(values: list[str]) -> np.ndarray:
+    return np.array(values, dtype=object)
+
+
+def _chunks(shape: tuple[int, ...]) -> tuple[int, ...] | None:
+    if not shape or shape[0] == 0:
+        return None
+    return (min(shape[0], 1024),) + tuple(shape[1:])
+
+
+def _dataset(h5: h5py.Group, name: str, data: np.ndarray, by_frames: bool = False) -> None:
+    data = np.asarray(data)
+    kw: dict = {"track_times": False}
+    if by_frames and data.size:
+        kw.update(chunks=_chunks(data.shape), compression="gzip", compression_opts=4, shuffle=True)
+    if data.dtype == object:
+        kw["dtype"] = STR
+    h5.create_dataset(name, data=data, **kw)
+
+
+def write_clip(path: str | os.PathLike, skeleton: Skeleton, motion: Motion, *, fps: float = 120.0,
+               name: str | None = None, source_sha256: str | None = None) -> None:
+    """Compute FK once and store the clip with its raw channels and the skeleton (atomically)."""
+    rig = Rig.from_skeleton(skeleton)
+    root_t, local_m = motion_to_pose(skeleton, motion, rig, as_matrix=True)
+    positions, _ = forward_kinematics(rig, root_t, local_m)
+    from scipy.spatial.transform import Rotation
+
+    n = motion.n_frames
+    local_q = Rotation.from_matrix(local_m.reshape(-1, 3, 3)).as_quat().reshape(n, rig.n_joints, 4)
+    name = name or Path(motion.path).stem
+    with atomic_path(path) as tmp:
+        with h5py.File(tmp, "w", track_order=False) as h5:
+            a = h5.attrs
+            a["format"] = CLIP_FORMAT
+            a["format_version"] = FORMAT_VERSION
+            a["mgpipe_version"] = __version__
+            a["name"] = name
+            a["fps"] = float(fps)
+            a["n_frames"] = n
+            a["angle_unit"] = motion.angle_unit
+            a["source_amc"] = Path(motion.path).name
+            a["source_asf"] = Path(skeleton.path).name
+            a["source_sha256"] = source_sha256 or file_sha256(motion.path)
+            a["skeleton_sha256"] = skeleton.sha256
+            a["meters_per_unit"] = skeleton.meters_per_unit
+            _dataset(h5, "joint_names", _strings(rig.names))
+            _dataset(h5, "parents", rig.parents)
+            _dataset(h5, "positions", positions, by_frames=True)
+            _dataset(h5, "root_translation", root_t, by_frames=True)
+            _dataset(h5, "local_rotations", local_q, by_frames=True)
+            _dataset(h5, "channels", motion.channels, by_frames=True)
+            _dataset(h5, "channel_bones", _strings(motion.channel_bones))
+            _dataset(h5, "channel_dofs", _strings(motion.channel_dofs))
+            _dataset(h5, "amc_bone_order", _strings(motion.bone_order))
+            _dataset(h5, "frame_numbers", motion.frame_numbers, by_frames=True)
+            _dataset(h5, "amc_header", _strings(motion.header))
+            sk = h5.create_group("skeleton", track_order=False)
+            sk.attrs["name"] = skeleton.name
+            sk.attrs["length_unit"] = skeleton.length_unit
+            _dataset(sk, "asf", np.array(skeleton.text, dtype=object))
+            _dataset(sk, "offsets", rig.offsets)
+            _dataset(sk, "axes", rig.axes)
+            _dataset(sk, "rot_dofs", _strings(rig.rot_dofs))
+
+
+def convert(asf: str | os.PathLike, amc: str | os.PathLike, out: str | os.PathLike,
+            fps: float = 120.0, name: str | None = None) -> None:
+    """One ASF/AMC pair → one clip HDF5."""
+    skel = parse_asf(asf)
+    motion = parse_amc(amc, skel)
+    write_clip(out, skel, motion, fps=fps, name=name)
+
+
+def _str_list(ds: h5py.Dataset) -> list[str]:
+    return [s.decode("utf-8") if isinstance(s, bytes) else str(s) for s in ds[()]]
+
+
+def open_clip_file(path: str | os.PathLike) -> h5py.File:
+    """Open and check that it is a clip file (clear error otherwise)."""
+    try:
+        h5 = h5py.File(path, "r")
+    except FileNotFoundError:
+        raise InputError(path, None, "expected an existing clip HDF5 file", "found no such file") from None
+    except OSError:
+        raise InputError(path, None, "expected an HDF5 clip file (from 'mgpipe convert')",
+                         "found something HDF5 cannot open") from None
+    if h5.attrs.get("format") != CLIP_FORMAT:
+        h5.close()
+        raise InputError(path, None, f"expected an HDF5 file with format={CLIP_FORMAT!r}",
+                         "found another kind of file")
+    return h5
+
+
+def read_clip(path: str | os.PathLike) -> Clip:
+    with open_clip_file(path) as h5:
+        a = h5.attrs
+        text = h5["skeleton/asf"][()]
+        text = text.decode("utf-8") if isinstance(text, bytes) else str(text)
+        skel = parse_asf_text(text, f"{path}:/skeleton/asf")
+        skel.path = str(a["source_asf"])
+        motion = Motion(channels=h5["channels"][()], channel_bones=_str_list(h5["channel_bones"]),
+                        channel_dofs=_str_list(h5["channel_dofs"]),
+                        bone_order=_str_list(h5["amc_bone_order"]),
+                        frame_numbers=h5["frame_numbers"][()], angle_unit=str(a["angle_unit"]),
+                        header=_str_list(h5["amc_header"]), path=str(a["source_amc"]))
+        return Clip(name=str(a["name"]), skeleton=skel, motion=motion,
+                    positions=h5["positions"][()], root_translation=h5["root_translation"][()],
+                    local_rotations=h5["local_rotations"][()], joint_names=_str_list(h5["joint_names"]),
+                    fps=float(a["fps"]), source_sha256=str(a["source_sha256"]),
+                    skeleton_sha256=str(a["skeleton_sha256"]), path=str(path))
+
+
+def describe(path: str | os.PathLike) -> str:
+    """A readable summary of any mgpipe HDF5 file."""
+    try:
+        h5 = h5py.File(path, "r")
+    except (FileNotFoundError, OSError):
+        raise InputError(path, None, "expected an HDF5 file", "found none that HDF5 can open") from None
+    lines = [f"{path}"]
+    with h5:
+        for k, v in sorted(h5.attrs.items()):
+            if isinstance(v, bytes):
+                v = v.decode()
+            lines.append(f"  @{k}: {v}")
+        if h5.attrs.get("format") == CLIP_FORMAT:
+            n = int(h5.attrs["n_frames"])
+            fps = float(h5.attrs["fps"])
+            pos = h5["positions"]
+            lines.append(f"  clip: {n} frames at {fps:g} fps = {n / fps:.2f} s, {pos.shape[1]} joints")
+            p = pos[()]
+            mpu = float(h5.attrs["meters_per_unit"])
+            root = p[:, 0]
+            path_len = np.linalg.norm(np.diff(root[:, [0, 2]], axis=0), axis=1).sum() * mpu
+            lines.append(f"  root travels {path_len:.2f} m on the ground; height "
+                         f"{root[:, 1].min() * mpu:.2f}–{root[:, 1].max() * mpu:.2f} m")
+
+        def visit(name: str, obj: object) -> None:
+            if isinstance(obj, h5py.Dataset):
+                comp = f", {obj.compression}" if obj.compression else ""
+                lines.append(f"  /{name}: {obj.shape} {obj.dtype}{comp}")
+        h5.visititems(visit)
+    return "\n".join(lines)
