@@ -1,0 +1,29 @@
+"""Shared test helpers: where the shared mocap data lives, and a tiny hand-written skeleton."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = REPO.parent / "shared" / "data"
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+
+
+def data_path(*parts: str) -> Path:
+    """A path under ../shared/data, or skip the test (with the reason) when it is absent."""
+    p = DATA.joinpath(*parts)
+    if not p.exists():
+        pytest.skip(f"shared mocap data not present: {p} (tests with real clips run where ../shared/data exists)")
+    return p
+
+
+@pytest.fixture
+def tiny_asf() -> Path:
+    return FIXTURES / "tiny.asf"
+
+
+@pytest.fixture
+def tiny_amc() -> Path:
+    return FIXTURES / "tiny.amc"

@@ -1,0 +1,118 @@
+"""The HDF5 clip store and the convert/export/info commands, on every shared clip."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from mgpipe.acclaim import file_sha256, parse_amc, parse_asf, write_amc
+from mgpipe.cli import main
+from mgpipe.store import convert, read_clip
+
+from conftest import DATA, FIXTURES, data_path
+
+
+def shared_pairs() -> list[tuple[Path, Path]]:
+    """(asf, amc) for every clip in ../shared/data: one skeleton per folder."""
+    pairs = []
+    for folder in sorted(p.parent for p in DATA.rglob("*") if p.suffix.lower() == ".asf"):
+        asf = [p for p in folder.iterdir() if p.suffix.lower() == ".asf"]
+        if len(asf) != 1:
+            continue
+        pairs += [(asf[0], amc) for amc in sorted(folder.iterdir()) if amc.suffix.lower() == ".amc"]
+    return pairs
+
+
+def test_every_shared_clip_converts_and_round_trips(tmp_path):
+    data_path()
+    pairs = shared_pairs()
+    assert len(pairs) == 129 + 3 + 11
+    skeletons = {}
+    for asf, amc in pairs:
+        skel = skeletons.setdefault(asf, parse_asf(asf))
+        out = tmp_path / "clip.h5"
+        convert(asf, amc, out)
+        clip = read_clip(out)
+        src = parse_amc(amc, skel)
+        assert clip.n_frames == src.n_frames
+        np.testing.assert_array_equal(clip.motion.channels, src.channels)
+        assert clip.source_sha256 == file_sha256(amc)
+        write_amc(tmp_path / "back.amc", clip.motion)
+        back = parse_amc(tmp_path / "back.amc", skel)
+        np.testing.assert_allclose(back.channels, src.channels, rtol=1e-6, atol=1e-12)
+        assert back.bone_order == src.bone_order
+        assert np.isfinite(clip.positions).all()
+
+
+def test_clip_layout(tmp_path, tiny_asf, tiny_amc):
+    out = tmp_path / "tiny.h5"
+    convert(tiny_asf, tiny_amc, out, fps=60)
+    with h5py.File(out) as h5:
+        assert [s.decode() for s in h5["joint_names"][()]] == ["root", "hip", "thigh", "shin"]
+        assert h5["positions"].shape == (3, 4, 3)
+        assert h5["positions"].compression == "gzip"
+        assert h5.attrs["fps"] == 60
+        assert h5.attrs["source_sha256"] == file_sha256(tiny_amc)
+        assert "asf" in h5["skeleton"]
+    clip = read_clip(out)
+    np.testing.assert_allclose(clip.positions[0, 0], [1, 17, 2])
+    assert clip.skeleton.joint_names == ["root", "hip", "thigh", "shin"]
+
+
+def test_convert_is_deterministic(tmp_path, tiny_asf, tiny_amc):
+    convert(tiny_asf, tiny_amc, tmp_path / "a.h5")
+    convert(tiny_asf, tiny_amc, tmp_path / "b.h5")
+    assert (tmp_path / "a.h5").read_bytes() == (tmp_path / "b.h5").read_bytes()
+
+
+def test_cli_convert_export_info(tmp_path, tiny_asf, tiny_amc, capsys):
+    h5 = tmp_path / "c.h5"
+    assert main(["convert", str(tiny_asf), str(tiny_amc), "-o", str(h5)]) == 0
+    assert main(["export", str(h5), "-o", str(tmp_path / "c.amc")]) == 0
+    skel = parse_asf(tiny_asf)
+    np.testing.assert_allclose(parse_amc(tmp_path / "c.amc", skel).channels,
+                               parse_amc(tiny_amc, skel).channels, rtol=1e-9)
+    assert main(["info", str(h5)]) == 0
+    out = capsys.readouterr().out
+    assert "3 frames" in out and "/positions: (3, 4, 3)" in out
+
+
+def test_cli_bad_input_one_line_exit_2_no_output(tmp_path, tiny_asf):
+    bad = tmp_path / "bad.amc"
+    bad.write_text((FIXTURES / "tiny.amc").read_text().replace("shin 41 6", "shin 41 x"))
+    out = tmp_path / "out.h5"
+    r = subprocess.run([sys.executable, "-m", "mgpipe", "convert", str(tiny_asf), str(bad), "-o", str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert lines[0] == f"ERROR {bad}:11: expected a number for shin, found 'x'"
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == [bad]  # no temp file left either
+
+
+def test_cli_missing_file(tmp_path, tiny_asf):
+    r = subprocess.run([sys.executable, "-m", "mgpipe", "convert", str(tiny_asf), str(tmp_path / "nope.amc"),
+                        "-o", str(tmp_path / "o.h5")], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert r.stderr.startswith("ERROR ") and "found no such file" in r.stderr
+
+
+def test_existing_output_survives_failure(tmp_path, tiny_asf, tiny_amc):
+    """A failed run leaves the previous good output untouched (nothing is lost)."""
+    out = tmp_path / "o.h5"
+    convert(tiny_asf, tiny_amc, out)
+    before = out.read_bytes()
+    bad = tmp_path / "bad.amc"
+    bad.write_text("1\nroot 1 2 3\n")
+    assert main(["convert", str(tiny_asf), str(bad), "-o", str(out)]) == 2
+    assert out.read_bytes() == before
+
+
+def test_info_rejects_non_hdf5(tmp_path, tiny_amc):
+    assert main(["info", str(tiny_amc)]) == 2
