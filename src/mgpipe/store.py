@@ -55,7 +55,7 @@ def _dataset(h5: h5py.Group, name: str, data: np.ndarray, by_frames: bool = Fals
     data = np.asarray(data)
     kw: dict = {"track_times": False}
     if by_frames and data.size:
-        kw.update(chunks=_chunks(data.shape), compression="gzip", compression_opts=4, shuffle=True)
+        kw.update(chunks=_chunks(data.shape), compression="gzip", compression_opts=1, shuffle=True)
     if data.dtype == object:
         kw["dtype"] = STR
     h5.create_dataset(name, data=data, **kw)
