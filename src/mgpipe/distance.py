@@ -1,0 +1,364 @@
+"""Segment-to-segment distances: how well the end of segment i blends into the start of segment j.
+
+Entry (i, j) compares the last ``Nb`` frames of segment i with the first ``Nb`` frames of segment j,
+frame by frame (DESIGN.md §1). Two metrics:
+
+``joint_angle`` (the seed)
+    Geodesic angle ``2·arccos|<q1, q2>|`` between local joint rotations, summed over bones with
+    dofs and frames. The root is compared by its global rotation with the facing (yaw about Y)
+    removed, so heading and ground position never count: transitions are re-aligned anyway.
+    Stored normalised as mean degrees per bone-with-dofs per frame (weighted: by the sum of
+    weights) so a threshold means the same for any ``Nb`` or skeleton; ``raw`` keeps the seed's
+    plain (weighted) sum in degrees.
+
+``pointcloud`` (Kovar et al. 2002)
+    Global joint positions over the window, optimally aligned by a rotation about Y plus a
+    ground-plane translation (Kovar's closed form), mean squared distance per joint per frame in
+    metres² (so it does not depend on the ASF length unit).
+
+Both are computed as matrix products over row blocks (no loop over pairs), so memory is bounded by
+the block size, not N². ``write_distances`` streams the blocks straight into the HDF5 file.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Iterator, Mapping
+
+import h5py
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .atomic import atomic_path
+from .errors import InputError
+from .kinematics import Rig
+from .segments import Segments
+
+DISTANCES_FORMAT = "mgpipe-distances"
+METRICS = ("joint_angle", "pointcloud")
+UNITS = {"joint_angle": "deg per bone per frame", "pointcloud": "m^2 per joint per frame"}
+# Target bytes of one (rows × N) float64 work array: small enough to stay in cache-ish memory and
+# to bound memory at N = 20 000, large enough that per-block Python overhead is negligible.
+_BLOCK_BYTES = 1 << 21
+
+
+@dataclass
+class DistanceResult:
+    """In-memory distances (small N; large N goes through ``write_distances``)."""
+
+    distances: np.ndarray        # (N, N) normalised
+    raw: np.ndarray | None       # (N, N) joint_angle only: the seed's sum in degrees
+    metric: str
+    units: str
+    blend: int
+    segments_fingerprint: str
+
+
+def parse_weights(text: str | None) -> dict[str, float]:
+    """``"lfemur=2,rfemur=2"`` → ``{"lfemur": 2.0, "rfemur": 2.0}`` (empty/None → {})."""
+    out: dict[str, float] = {}
+    if not text:
+        return out
+    for item in text.split(","):
+        item = item.strip()
+        if not item:
+            continue
+        name, sep, value = item.partition("=")
+        try:
+            w = float(value)
+        except ValueError:
+            w = float("nan")
+        if not sep or not name.strip() or not np.isfinite(w) or w < 0:
+            raise InputError(None, None, "expected --weights as bone=w,… with finite w ≥ 0",
+                             f"found {item!r}")
+        out[name.strip()] = w
+    return out
+
+
+def _window_rows(seg: Segments) -> tuple[np.ndarray, np.ndarray]:
+    """(N, Nb) rows of the last Nb frames of each segment and of the first Nb frames."""
+    nb = seg.blend
+    k = np.arange(nb)
+    start = seg.seg_row_start
+    stop = seg.seg_row_stop
+    if np.any(stop - start < nb):
+        bad = int(np.argmax(stop - start < nb))
+        raise InputError(seg.path, None, f"expected every segment to have at least Nb={nb} frames",
+                         f"found segment {bad} with {int(stop[bad] - start[bad])}")
+    return (stop - nb)[:, None] + k, start[:, None] + k
+
+
+def _rot_y(theta: np.ndarray) -> np.ndarray:
+    c, s = np.cos(theta), np.sin(theta)
+    m = np.zeros(theta.shape + (3, 3))
+    m[..., 0, 0] = c
+    m[..., 0, 2] = s
+    m[..., 1, 1] = 1.0
+    m[..., 2, 0] = -s
+    m[..., 2, 2] = c
+    return m
+
+
+def root_tilt(root_local: np.ndarray, root_axis: np.ndarray) -> np.ndarray:
+    """Root rotation with the facing removed, as (…, 4) xyzw quaternions.
+
+    ``G = C·M·Cᵀ`` is decomposed as ``G = R_y(θ)·R_rest`` with ``θ = atan2(G[0,2], G[2,2])``
+    (DESIGN.md §1's facing angle); ``R_rest`` (tilt and roll) is what is compared.
+    """
+    shape = root_local.shape[:-1]
+    m = Rotation.from_quat(root_local.reshape(-1, 4)).as_matrix()
+    if not np.allclose(root_axis, np.eye(3)):
+        m = root_axis @ m @ root_axis.T
+    theta = np.arctan2(m[:, 0, 2], m[:, 2, 2])
+    rest = np.swapaxes(_rot_y(theta), -1, -2) @ m
+    return Rotation.from_matrix(rest).as_quat().reshape(shape + (4,))
+
+
+def _bone_weights(seg: Segments, rig: Rig, weights: Mapping[str, float]) -> np.ndarray:
+    """(J,) weight per joint: 1 for bones with dofs (the root always counts), 0 for the rest."""
+    w = np.array([1.0 if (j == 0 or rig.rot_dofs[j]) else 0.0 for j in range(rig.n_joints)])
+    index = {n: j for j, n in enumerate(seg.joint_names)}
+    for name, value in weights.items():
+        if name not in index:
+            raise InputError(None, None, "expected --weights to name bones of the skeleton",
+                             f"found {name!r}")
+        j = index[name]
+        if w[j] == 0.0 and value != 0.0:
+            raise InputError(None, None, "expected --weights only on bones with dofs (others never "
+                             "move)", f"found {name!r}")
+        w[j] = value
+    if w.sum() <= 0:
+        raise InputError(None, None, "expected --weights with a positive sum", "found all zero")
+    return w
+
+
+def _joint_weights(seg: Segments, weights: Mapping[str, float]) -> np.ndarray:
+    """(J,) point weights for the point cloud: every joint 1 unless overridden."""
+    w = np.ones(len(seg.joint_names))
+    index = {n: j for j, n in enumerate(seg.joint_names)}
+    for name, value in weights.items():
+        if name not in index:
+            raise InputError(None, None, "expected --weights to name joints of the skeleton",
+                             f"found {name!r}")
+        w[index[name]] = value
+    if w.sum() <= 0:
+        raise InputError(None, None, "expected --weights with a positive sum", "found all zero")
+    return w
+
+
+class _Plan:
+    """Features of both windows, prepared once, and the per-block kernel."""
+
+    def __init__(self, seg: Segments, metric: str, weights: Mapping[str, float]) -> None:
+        if metric not in METRICS:
+            raise InputError(None, None, f"expected --metric one of {', '.join(METRICS)}",
+                             f"found {metric!r}")
+        if seg.n == 0:
+            raise InputError(seg.path, None, "expected at least one segment", "found none")
+        self.metric = metric
+        self.n = seg.n
+        self.nb = seg.blend
+        last, first = _window_rows(seg)
+        if metric == "joint_angle":
+            rig = Rig.from_skeleton(seg.skeleton())
+            w = _bone_weights(seg, rig, weights)
+            joints = np.flatnonzero(w > 0)
+            q = seg.local_rotations
+            ql = q[last][:, :, joints]            # (N, Nb, B, 4)
+            qf = q[first][:, :, joints]
+            if joints[0] == 0:                    # root: compare tilt/roll only
+                ql[:, :, 0] = root_tilt(q[last][:, :, 0], rig.axes[0])
+                qf[:, :, 0] = root_tilt(q[first][:, :, 0], rig.axes[0])
+            nb, b = ql.shape[1], ql.shape[2]
+            # (K, N, 4) and (K, 4, N) with K = Nb·B (frame offset, bone) pairs.
+            self.left = np.ascontiguousarray(ql.reshape(self.n, nb * b, 4).transpose(1, 0, 2))
+            self.right = np.ascontiguousarray(qf.reshape(self.n, nb * b, 4).transpose(1, 2, 0))
+            self.k_weight = np.tile(w[joints], nb)
+            self.unweighted = bool(np.all(self.k_weight == 1.0))
+            self.scale = 1.0 / (nb * w[joints].sum())   # raw → mean degrees per bone per frame
+            self.units = UNITS[metric]
+        else:
+            w = _joint_weights(seg, weights)
+            pw = np.broadcast_to(w, (self.nb, w.size)).ravel()
+            pw = pw / pw.sum()                               # Kovar: weights sum to 1
+            p = seg.positions * seg.meters_per_unit
+            pl = p[last].reshape(self.n, -1, 3)              # (N, P, 3), P = Nb·J points
+            pr = p[first].reshape(self.n, -1, 3)
+            self.left_feat, self.left_const = self._cloud(pl, pw)
+            right_feat, self.right_const = self._cloud(pr, pw)
+            self.right_feat = [np.ascontiguousarray(f.T) for f in right_feat]
+            self.pw = pw
+            self.units = UNITS[metric]
+
+    @staticmethod
+    def _cloud(p: np.ndarray, w: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
+        """Centred ground coordinates (weights folded in) and Σw|p−p̄_xz|² per segment."""
+        xbar = p[:, :, 0] @ w
+        zbar = p[:, :, 2] @ w
+        x = p[:, :, 0] - xbar[:, None]
+        z = p[:, :, 2] - zbar[:, None]
+        y = p[:, :, 1]
+        sw = np.sqrt(w)
+        const = (x * x + z * z + y * y) @ w
+        return [x * sw, z * sw, y * sw], const
+
+    def block(self, a: int, b: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """Rows [a, b) of the (normalised, raw) matrices."""
+        if self.metric == "joint_angle":
+            acc = np.zeros((b - a, self.n))
+            tmp = np.empty((b - a, self.n))
+            for k in range(self.left.shape[0]):
+                np.matmul(self.left[k, a:b], self.right[k], out=tmp)
+                np.abs(tmp, out=tmp)
+                np.minimum(tmp, 1.0, out=tmp)
+                np.arccos(tmp, out=tmp)
+                if not self.unweighted:
+                    tmp *= self.k_weight[k]
+                acc += tmp
+            acc *= 360.0 / np.pi                      # 2·arccos, in degrees
+            return acc * self.scale, acc
+        lx, lz, ly = (f[a:b] for f in self.left_feat)
+        rx, rz, ry = self.right_feat
+        # Σw(a·b) and Σw(a×b) of the centred ground coordinates: the optimal rotation about Y
+        # leaves Σw|a|² + Σw|b|² − 2·sqrt(Sc² + Ss²) in the plane (Kovar et al. 2002, closed form).
+        sc = lx @ rx
+        sc += lz @ rz
+        ss = lx @ rz
+        ss -= lz @ rx
+        np.hypot(sc, ss, out=sc)
+        d = ly @ ry
+        d += sc
+        d *= -2.0
+        d += self.left_const[a:b, None]
+        d += self.right_const[None, :]
+        np.maximum(d, 0.0, out=d)                     # rounding can dip below zero at d ≈ 0
+        return d, None
+
+
+def _iter_blocks(plan: _Plan, rows: int | None, progress: bool | None
+                 ) -> Iterator[tuple[int, int, np.ndarray, np.ndarray | None]]:
+    n = plan.n
+    rows = rows or max(8, _BLOCK_BYTES // (8 * n))
+    spans = [(a, min(a + rows, n)) for a in range(0, n, rows)]
+    if progress is None:
+        progress = sys.stderr.isatty() and n >= 3000
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n, unit="row", desc=f"distances ({plan.metric})", file=sys.stderr)
+    # numpy releases the GIL in matmul and ufuncs: two threads use both cores of a laptop.
+    workers = min(os.cpu_count() or 1, 4, len(spans))
+    with ThreadPoolExecutor(max_workers=max(workers, 1)) as ex:
+        # keep at most 2·workers blocks in flight, so memory stays bounded
+        queue: list = []
+        for s in spans + [None] * (2 * workers):
+            if s is not None:
+                queue.append((s, ex.submit(plan.block, *s)))
+            if queue and (len(queue) >= 2 * workers or s is None):
+                (a, b), fut = queue.pop(0)
+                d, r = fut.result()
+                _check_finite(d, a)
+                if bar:
+                    bar.update(b - a)
+                yield a, b, d, r
+    if bar:
+        bar.close()
+
+
+def _check_finite(d: np.ndarray, a: int) -> None:
+    if not np.all(np.isfinite(d)):
+        i, j = np.argwhere(~np.isfinite(d))[0]
+        raise InputError(None, None, "expected finite distances (finite rotations and positions "
+                         "in segments)", f"found {d[i, j]} at ({a + i}, {j})")
+
+
+def compute_distances(seg: Segments, metric: str = "joint_angle",
+                      weights: Mapping[str, float] | None = None, *, rows: int | None = None,
+                      progress: bool | None = False) -> DistanceResult:
+    """All N×N distances in memory (fine up to a few thousand segments)."""
+    plan = _Plan(seg, metric, weights or {})
+    dist = np.empty((plan.n, plan.n))
+    raw = np.empty((plan.n, plan.n)) if metric == "joint_angle" else None
+    for a, b, d, r in _iter_blocks(plan, rows, progress):
+        dist[a:b] = d
+        if raw is not None:
+            raw[a:b] = r
+    return DistanceResult(dist, raw, metric, plan.units, seg.blend, seg.fingerprint)
+
+
+def write_distances(path: str | os.PathLike, seg: Segments, metric: str = "joint_angle",
+                    weights: Mapping[str, float] | None = None, *, rows: int | None = None,
+                    progress: bool | None = None) -> dict:
+    """Stream the matrices into ``path`` block by block (memory independent of N²)."""
+    weights = dict(weights or {})
+    plan = _Plan(seg, metric, weights)
+    n = plan.n
+    lo, hi = np.inf, -np.inf
+    with atomic_path(path) as tmp:
+        with h5py.File(tmp, "w") as h5:
+            a_ = h5.attrs
+            a_["format"] = DISTANCES_FORMAT
+            a_["metric"] = metric
+            a_["units"] = plan.units
+            a_["blend"] = seg.blend
+            a_["length"] = seg.length
+            a_["segments_fingerprint"] = seg.fingerprint
+            a_["weights"] = ",".join(f"{k}={v:g}" for k, v in sorted(weights.items()))
+            ds = h5.create_dataset("distances", shape=(n, n), dtype="f8", track_times=False)
+            raw = (h5.create_dataset("raw", shape=(n, n), dtype="f8", track_times=False)
+                   if metric == "joint_angle" else None)
+            if raw is not None:
+                a_["raw_units"] = "deg (sum over bones and frames)"
+                a_["raw_scale"] = 1.0 / plan.scale
+            for a, b, d, r in _iter_blocks(plan, rows, progress):
+                ds[a:b] = d
+                if raw is not None:
+                    raw[a:b] = r
+                lo, hi = min(lo, float(d.min())), max(hi, float(d.max()))
+    return {"segments": n, "metric": metric, "units": plan.units, "min": lo, "max": hi}
+
+
+@dataclass
+class DistanceFile:
+    """An open distances file: ``distances`` is an h5py dataset (slice rows to read)."""
+
+    h5: h5py.File
+    distances: h5py.Dataset
+    metric: str
+    units: str
+    blend: int
+    segments_fingerprint: str
+    path: str
+
+    def close(self) -> None:
+        self.h5.close()
+
+    def __enter__(self) -> "DistanceFile":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def open_distances(path: str | os.PathLike) -> DistanceFile:
+    """Open a distances file and check its format (clear error otherwise)."""
+    try:
+        h5 = h5py.File(path, "r")
+    except (FileNotFoundError, OSError):
+        raise InputError(path, None, "expected a distances HDF5 file (from 'mgpipe distances')",
+                         "found none that HDF5 can open") from None
+    a = h5.attrs
+    if a.get("format") != DISTANCES_FORMAT or "distances" not in h5:
+        h5.close()
+        raise InputError(path, None, f"expected an HDF5 file with format={DISTANCES_FORMAT!r}",
+                         "found another kind of file")
+    ds = h5["distances"]
+    if ds.ndim != 2 or ds.shape[0] != ds.shape[1]:
+        h5.close()
+        raise InputError(path, None, "expected a square distances matrix", f"found shape {ds.shape}")
+    return DistanceFile(h5, ds, str(a["metric"]), str(a["units"]), int(a["blend"]),
+                        str(a["segments_fingerprint"]), str(path))

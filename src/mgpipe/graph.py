@@ -1,0 +1,427 @@
+"""The motion graph: segments as nodes, the seed's transition rules as edges (DESIGN.md §1).
+
+With threshold ``t`` and distances ``d``:
+
+1. ``d_ij < t`` → edge ``i→j`` with ``w = 1/d_ij²`` (no self edge unless asked). ``d`` is floored
+   at ``ZERO_FLOOR · t`` first, so an exact match (``d = 0``, e.g. duplicated frames) gets a large
+   but finite weight instead of a division by zero.
+2. The natural successor ``i→i+1`` (same clip), if rule 1 did not add it, gets
+   ``successor_factor · max{w_ij out of i}``; when i has no other edge it gets 1 (probability 1).
+3. Out-weights are normalised to transition probabilities.
+
+Then (default) the graph is pruned to its largest strongly connected component, so a walk never
+hits a dead end, and renormalised. Everything runs on row blocks of the distance matrix, which may
+be an in-memory array or an h5py dataset (large N never needs N² memory at once).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import networkx as nx
+import numpy as np
+
+from .atomic import atomic_path, write_text
+from .errors import InputError
+from .segments import Segments
+
+SUCCESSOR_FACTOR = 7.0
+ZERO_FLOOR = 1e-3          # d is floored at ZERO_FLOOR·t before w = 1/d²
+AUTO_QUANTILE = 0.01       # auto threshold: at least this quantile of the off-diagonal distances …
+AUTO_COVERAGE = 0.90       # … and at least enough for the largest SCC to hold this node fraction
+_SAMPLE = 4_000_000        # off-diagonal values used for quantiles (a deterministic row sample)
+_BLOCK_CELLS = 1 << 22     # matrix cells per row block
+
+
+@dataclass
+class Edges:
+    """Edge arrays, sorted by (src, dst). ``weight`` are probabilities per source node."""
+
+    src: np.ndarray
+    dst: np.ndarray
+    distance: np.ndarray
+    weight: np.ndarray
+    natural: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.src.size)
+
+    def subset(self, keep: np.ndarray) -> "Edges":
+        return Edges(self.src[keep], self.dst[keep], self.distance[keep], self.weight[keep],
+                     self.natural[keep])
+
+
+@dataclass
+class GraphResult:
+    """The pruned graph's edges and nodes, and the numbers worth reporting."""
+
+    edges: Edges
+    nodes: np.ndarray                    # kept segment indices, sorted
+    threshold: float
+    summary: dict[str, Any] = field(default_factory=dict)
+    removed: dict[str, list[int]] = field(default_factory=dict)
+
+
+def natural_prev(natural_next: np.ndarray) -> np.ndarray:
+    """(N,) the previous segment of the same clip, -1 for a clip's first segment."""
+    prev = np.full(natural_next.shape, -1, dtype=np.int64)
+    ok = natural_next >= 0
+    prev[natural_next[ok]] = np.flatnonzero(ok)
+    return prev
+
+
+def _row_spans(n: int) -> list[tuple[int, int]]:
+    rows = max(1, _BLOCK_CELLS // max(n, 1))
+    return [(a, min(a + rows, n)) for a in range(0, n, rows)]
+
+
+def _local_minima(dist: Any, a: int, b: int, nxt: np.ndarray, prev: np.ndarray) -> np.ndarray:
+    """Rows [a, b): True where d_ij ≤ its 8 neighbours (i±1, j±1) of the same clips (Kovar)."""
+    n = nxt.size
+    a0, b0 = max(a - 1, 0), min(b + 1, n)
+    blk = np.asarray(dist[a0:b0], dtype=float)
+    c = blk[a - a0: a - a0 + (b - a)]
+    rows = np.arange(a, b)
+    inf = np.inf
+    up = np.full_like(c, inf)
+    ok = prev[rows] >= 0
+    up[ok] = blk[prev[rows[ok]] - a0]
+    down = np.full_like(c, inf)
+    ok = nxt[rows] >= 0
+    down[ok] = blk[nxt[rows[ok]] - a0]
+    left_ok = prev >= 0          # column j has a neighbour j-1 of the same clip
+    right_ok = nxt >= 0
+
+    def left(x: np.ndarray) -> np.ndarray:
+        out = np.full_like(x, inf)
+        out[:, 1:] = x[:, :-1]
+        out[:, ~left_ok] = inf
+        return out
+
+    def right(x: np.ndarray) -> np.ndarray:
+        out = np.full_like(x, inf)
+        out[:, :-1] = x[:, 1:]
+        out[:, ~right_ok] = inf
+        return out
+
+    m = np.minimum(up, down)
+    for x in (c, up, down):
+        np.minimum(m, left(x), out=m)
+        np.minimum(m, right(x), out=m)
+    return c <= m
+
+
+def candidate_edges(dist: Any, threshold: float, *, self_edges: bool = False,
+                    local_minima: bool = False, natural_next: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rule 1's pairs (i, j, d_ij) with d_ij < t, in row-major order. ``dist``: array or dataset."""
+    n = int(dist.shape[0])
+    if local_minima and natural_next is None:
+        raise ValueError("local_minima needs natural_next")
+    prev = natural_prev(natural_next) if local_minima else None
+    src, dst, dd = [], [], []
+    for a, b in _row_spans(n):
+        blk = np.asarray(dist[a:b], dtype=float)
+        mask = blk < threshold
+        if not self_edges:
+            mask[np.arange(b - a), np.arange(a, b)] = False
+        if local_minima:
+            mask &= _local_minima(dist, a, b, natural_next, prev)
+        i, j = np.nonzero(mask)
+        src.append(i + a)
+        dst.append(j)
+        dd.append(blk[i, j])
+    cat = (lambda x, t: np.concatenate(x).astype(t)) if src else (lambda x, t: np.zeros(0, t))
+    return cat(src, np.int64), cat(dst, np.int64), cat(dd, float)
+
+
+def _natural_distances(dist: Any, natural_next: np.ndarray) -> np.ndarray:
+    """d_{i,i+1} for every i with a natural successor (NaN elsewhere)."""
+    out = np.full(natural_next.size, np.nan)
+    for a, b in _row_spans(natural_next.size):
+        rows = np.arange(a, b)
+        ok = natural_next[rows] >= 0
+        if ok.any():
+            blk = np.asarray(dist[a:b], dtype=float)
+            out[rows[ok]] = blk[np.flatnonzero(ok), natural_next[rows[ok]]]
+    return out
+
+
+def seed_weights(src: np.ndarray, dst: np.ndarray, d: np.ndarray, natural_next: np.ndarray,
+                 threshold: float, successor_factor: float = SUCCESSOR_FACTOR,
+                 natural_distance: np.ndarray | None = None) -> Edges:
+    """Rules 1–3 on candidate pairs: weights, natural successors, per-node normalisation."""
+    n = natural_next.size
+    floor = max(ZERO_FLOOR * threshold, 1e-12)
+    w = 1.0 / np.maximum(d, floor) ** 2
+    wmax = np.zeros(n)
+    np.maximum.at(wmax, src, w)
+    has_nat = natural_next >= 0
+    key = src * n + dst
+    nat_key = np.flatnonzero(has_nat) * n + natural_next[has_nat]
+    missing = ~np.isin(nat_key, key)
+    add_src = np.flatnonzero(has_nat)[missing]
+    add_dst = natural_next[add_src]
+    add_w = np.where(wmax[add_src] > 0, successor_factor * wmax[add_src], 1.0)
+    nd = natural_distance if natural_distance is not None else np.full(n, np.nan)
+    all_src = np.concatenate([src, add_src])
+    all_dst = np.concatenate([dst, add_dst])
+    all_d = np.concatenate([d, nd[add_src]])
+    all_w = np.concatenate([w, add_w])
+    order = np.lexsort((all_dst, all_src))
+    e = Edges(all_src[order], all_dst[order], all_d[order], all_w[order],
+              natural_next[all_src[order]] == all_dst[order])
+    e.weight = _normalise(e.src, e.weight, n)
+    return e
+
+
+def _normalise(src: np.ndarray, w: np.ndarray, n: int) -> np.ndarray:
+    total = np.bincount(src, weights=w, minlength=n)
+    return w / total[src]
+
+
+def largest_scc(n: int, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """Sorted node indices of the largest strongly connected component (ties: lowest node)."""
+    g = nx.DiGraph()
+    g.add_nodes_from(range(n))
+    g.add_edges_from(zip(src.tolist(), dst.tolist()))
+    comps = [sorted(c) for c in nx.strongly_connected_components(g)]
+    best = max(comps, key=lambda c: (len(c), -c[0]))
+    return np.array(best, dtype=np.int64)
+
+
+def _coverage(n: int, src: np.ndarray, dst: np.ndarray) -> float:
+    """Largest SCC fraction, fast (scipy) for the threshold search."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    g = csr_matrix((np.ones(src.size, dtype=np.int8), (src, dst)), shape=(n, n))
+    _, lab = connected_components(g, directed=True, connection="strong")
+    return float(np.bincount(lab).max() / n)
+
+
+def offdiagonal_sample(dist: Any) -> np.ndarray:
+    """Sorted off-diagonal distances (all of them, or an evenly spaced row sample when huge)."""
+    n = int(dist.shape[0])
+    if n < 2:
+        return np.zeros(0)
+    step = max(1, int(np.ceil(n * (n - 1) / _SAMPLE)))
+    vals = []
+    for a, b in _row_spans(n):
+        rows = np.arange(a, b)
+        rows = rows[rows % step == 0]
+        if rows.size == 0:
+            continue
+        blk = np.asarray(dist[a:b], dtype=float)[rows - a]
+        mask = np.ones(blk.shape, dtype=bool)
+        mask[np.arange(rows.size), rows] = False
+        vals.append(blk[mask])
+    return np.sort(np.concatenate(vals))
+
+
+def auto_threshold(dist: Any, natural_next: np.ndarray, *, self_edges: bool = False,
+                   local_minima: bool = False, quantile: float = AUTO_QUANTILE,
+                   coverage: float = AUTO_COVERAGE) -> tuple[float, dict[str, Any]]:
+    """Scale-free threshold: ``max(t_q, t_cover)``.
+
+    ``t_q`` is the ``quantile`` of the off-diagonal distances (enough transitions for variety);
+    ``t_cover`` is the smallest quantile level (0.1 % steps, bisection — the largest SCC only grows
+    with t) whose graph, built by the same rules, has a largest SCC holding ``coverage`` of the
+    nodes. Neither depends on units, ``Nb`` or skeleton.
+    """
+    n = natural_next.size
+    vals = offdiagonal_sample(dist)
+    if vals.size == 0:
+        return float("inf"), {"rule": "single node", "quantile": 1.0}
+
+    def t_at(level: float) -> float:
+        if level >= 1.0:
+            return float(np.nextafter(vals[-1], np.inf))
+        return float(np.quantile(vals, level))
+
+    nat_ok = natural_next >= 0
+    nat_src, nat_dst = np.flatnonzero(nat_ok), natural_next[nat_ok]
+
+    def cover(t: float) -> float:
+        s, d, _ = candidate_edges(dist, t, self_edges=self_edges, local_minima=local_minima,
+                                  natural_next=natural_next)
+        return _coverage(n, np.concatenate([s, nat_src]), np.concatenate([d, nat_dst]))
+
+    levels = np.round(np.arange(1, 1001) / 1000, 3)
+    lo = int(np.searchsorted(levels, quantile - 1e-12))
+    probes: list[tuple[float, float]] = []
+    c_lo = cover(t_at(levels[lo]))
+    probes.append((float(levels[lo]), c_lo))
+    if c_lo >= coverage:
+        level = float(levels[lo])
+    else:
+        c_max = cover(t_at(1.0))
+        goal = min(coverage, c_max)
+        hi = len(levels) - 1
+        while lo < hi:
+            mid = (lo + hi) // 2
+            c = cover(t_at(levels[mid]))
+            probes.append((float(levels[mid]), c))
+            if c >= goal:
+                hi = mid
+            else:
+                lo = mid + 1
+        level = float(levels[lo])
+    t = t_at(level)
+    return t, {"rule": f"max(q{quantile:g}, smallest quantile with largest SCC >= {coverage:g})",
+               "quantile": level, "probes": len(probes)}
+
+
+def build_graph(dist: Any, seg: Segments | None = None, *, natural_next: np.ndarray | None = None,
+                seg_clip: np.ndarray | None = None, threshold: float | str = "auto",
+                successor_factor: float = SUCCESSOR_FACTOR, self_edges: bool = False,
+                local_minima: bool = False, prune: bool = True) -> GraphResult:
+    """The seed's graph over ``dist`` (N×N array or dataset), pruned to its largest SCC."""
+    if seg is not None:
+        natural_next = seg.natural_next()
+        seg_clip = seg.seg_clip
+    assert natural_next is not None
+    n = natural_next.size
+    if seg_clip is None:
+        seg_clip = np.zeros(n, dtype=np.int64)
+    if n == 0:
+        raise InputError(None, None, "expected at least one segment", "found none")
+    if tuple(dist.shape) != (n, n):
+        raise InputError(None, None, f"expected a {n}×{n} distance matrix (one row per segment)",
+                         f"found {tuple(dist.shape)}")
+    if successor_factor <= 0 or not np.isfinite(successor_factor):
+        raise InputError(None, None, "expected --successor-factor > 0", f"found {successor_factor}")
+    for a, b in _row_spans(n):
+        blk = np.asarray(dist[a:b], dtype=float)
+        if not np.all(np.isfinite(blk)):
+            i, j = np.argwhere(~np.isfinite(blk))[0]
+            raise InputError(None, None, "expected finite distances",
+                             f"found {blk[i, j]} at ({a + i}, {j})")
+    info: dict[str, Any] = {}
+    if isinstance(threshold, str):
+        if threshold != "auto":
+            raise InputError(None, None, "expected --threshold a number or 'auto'",
+                             f"found {threshold!r}")
+        t, info = auto_threshold(dist, natural_next, self_edges=self_edges,
+                                 local_minima=local_minima)
+    else:
+        t = float(threshold)
+        if not np.isfinite(t) or t < 0:
+            raise InputError(None, None, "expected --threshold ≥ 0 (or 'auto')", f"found {t}")
+    s, d_, dd = candidate_edges(dist, t, self_edges=self_edges, local_minima=local_minima,
+                                natural_next=natural_next)
+    edges = seed_weights(s, d_, dd, natural_next, t, successor_factor,
+                         _natural_distances(dist, natural_next))
+    out_deg = np.bincount(edges.src, minlength=n)
+    dead = np.flatnonzero(out_deg == 0)
+    if prune:
+        nodes = largest_scc(n, edges.src, edges.dst)
+        if nodes.size == 1 and not np.any((edges.src == nodes[0]) & (edges.dst == nodes[0])):
+            raise InputError(None, None, "expected a graph with a cycle (raise --threshold)",
+                             f"found no strongly connected component larger than one node at t={t:g}")
+        inside = np.zeros(n, dtype=bool)
+        inside[nodes] = True
+        edges = edges.subset(inside[edges.src] & inside[edges.dst])
+        edges.weight = _normalise(edges.src, edges.weight, n)
+    else:
+        nodes = np.arange(n, dtype=np.int64)
+    kept = np.zeros(n, dtype=bool)
+    kept[nodes] = True
+    removed_all = np.flatnonzero(~kept)
+    is_dead = np.zeros(n, dtype=bool)
+    is_dead[dead] = True
+    removed = {"dead_end": removed_all[is_dead[removed_all]].tolist(),
+               "not_in_largest_scc": removed_all[~is_dead[removed_all]].tolist()}
+    trans = ~edges.natural
+    cross = trans & (seg_clip[edges.src] != seg_clip[edges.dst])
+    summary: dict[str, Any] = {
+        "segments": n,
+        "nodes": int(nodes.size),
+        "edges": len(edges),
+        "natural_edges": int(edges.natural.sum()),
+        "transitions": int(trans.sum()),
+        "cross_clip_transitions": int(cross.sum()),
+        "scc_fraction": float(nodes.size / n),
+        "dead_ends_before_pruning": int(dead.size),
+        "removed_nodes": ",".join(str(i) for i in removed_all),
+        "threshold": float(t),
+        "threshold_rule": info.get("rule", "given"),
+        "threshold_quantile": float(info.get("quantile", np.nan)),
+        "successor_factor": float(successor_factor),
+        "self_edges": bool(self_edges),
+        "local_minima": bool(local_minima),
+        "pruned": bool(prune),
+        "clips": int(np.unique(seg_clip[nodes]).size),
+        "mean_out_degree": float(len(edges) / max(nodes.size, 1)),
+    }
+    return GraphResult(edges=edges, nodes=nodes, threshold=t, summary=summary, removed=removed)
+
+
+def to_networkx(result: GraphResult, seg: Segments, *, segments_fingerprint: str,
+                extra: dict[str, Any] | None = None) -> nx.DiGraph:
+    """Sorted nodes and edges with the attributes of docs/formats.md (deterministic GraphML)."""
+    g = nx.DiGraph()
+    g.graph["segments_fingerprint"] = segments_fingerprint
+    for k, v in {**result.summary, **(extra or {})}.items():
+        g.graph[k] = _attr(v)
+    for i in result.nodes.tolist():
+        c = int(seg.seg_clip[i])
+        g.add_node(i, clip=seg.clip_names[c], clip_index=c, start=int(seg.seg_start[i]),
+                   stop=int(seg.seg_stop[i]))
+    e = result.edges
+    for s, t, w, d, nat in zip(e.src.tolist(), e.dst.tolist(), e.weight.tolist(),
+                               e.distance.tolist(), e.natural.tolist()):
+        g.add_edge(s, t, weight=w, distance=d, natural=bool(nat))
+    return g
+
+
+def _attr(v: Any) -> Any:
+    if isinstance(v, (bool, int, float, str)):
+        return v
+    if isinstance(v, np.generic):
+        return v.item()
+    return json.dumps(v, sort_keys=True)
+
+
+def json_path(graphml: str | os.PathLike) -> Path:
+    """``graph.graphml`` → ``graph.json`` beside it."""
+    return Path(graphml).with_suffix(".json")
+
+
+def write_graph(path: str | os.PathLike, result: GraphResult, seg: Segments, *,
+                segments_fingerprint: str, extra: dict[str, Any] | None = None) -> Path:
+    """Write GraphML and the JSON summary beside it (both atomically); returns the JSON path."""
+    g = to_networkx(result, seg, segments_fingerprint=segments_fingerprint, extra=extra)
+    with atomic_path(path) as tmp:
+        nx.write_graphml(g, tmp, encoding="utf-8", prettyprint=True)
+    doc = {"graph": str(Path(path).name), "segments_fingerprint": segments_fingerprint,
+           **result.summary, **(extra or {}),
+           "removed": result.removed}
+    jp = json_path(path)
+    write_text(jp, json.dumps(doc, indent=2, sort_keys=True) + "\n")
+    return jp
+
+
+def read_graph(path: str | os.PathLike) -> nx.DiGraph:
+    """GraphML back with integer node ids."""
+    try:
+        return nx.read_graphml(path, node_type=int)
+    except (FileNotFoundError, OSError):
+        raise InputError(path, None, "expected a GraphML file (from 'mgpipe graph')",
+                         "found none") from None
+
+
+def format_summary(summary: dict[str, Any], removed: dict[str, Sequence[int]]) -> str:
+    s = summary
+    lines = [f"graph: {s['nodes']}/{s['segments']} nodes kept ({100 * s['scc_fraction']:.1f}% in the "
+             f"largest SCC), {s['edges']} edges = {s['natural_edges']} natural + "
+             f"{s['transitions']} transitions ({s['cross_clip_transitions']} across clips), "
+             f"threshold {s['threshold']:.4g} ({s['threshold_rule']})",
+             f"dead ends before pruning: {s['dead_ends_before_pruning']}; removed: "
+             f"{len(removed.get('dead_end', []))} dead ends, "
+             f"{len(removed.get('not_in_largest_scc', []))} outside the largest SCC"]
+    return "\n".join(lines)
