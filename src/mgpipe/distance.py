@@ -42,7 +42,7 @@ METRICS = ("joint_angle", "pointcloud")
 UNITS = {"joint_angle": "deg per bone per frame", "pointcloud": "m^2 per joint per frame"}
 # Target bytes of one (rows × N) float64 work array: small enough to stay in cache-ish memory and
 # to bound memory at N = 20 000, large enough that per-block Python overhead is negligible.
-_BLOCK_BYTES = 1 << 21
+_BLOCK_BYTES = 1 << 20
 
 
 @dataclass

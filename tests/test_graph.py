@@ -1,0 +1,331 @@
+"""The motion graph: the seed's rules on a hand-made matrix, properties, pruning, files, errors."""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mgpipe.cli import main
+from mgpipe.distance import write_distances
+from mgpipe.errors import InputError
+from mgpipe.graph import (ZERO_FLOOR, auto_threshold, build_graph, candidate_edges, read_graph,
+                          seed_weights)
+from mgpipe.segments import write_segments
+from mgpipe.store import convert
+
+from conftest import data_path
+from test_distance import segments_of, smooth_channels
+
+# Clip A = segments 0, 1, 2; clip B = segments 3, 4.
+NEXT = np.array([1, 2, -1, 4, -1])
+CLIP = np.array([0, 0, 0, 1, 1])
+BIG = 9.0
+HAND = np.array([
+    [BIG, 5.0, 1.0, 2.0, BIG],   # 0: natural 0→1 fails rule 1 → 7·max; 0→2, 0→3 pass
+    [BIG, 1.0, BIG, BIG, BIG],   # 1: only its natural successor (1→1 only with self edges)
+    [2.0, BIG, BIG, 0.0, BIG],   # 2: last of clip A; 2→3 is an exact match (d = 0)
+    [1.0, BIG, BIG, BIG, 2.0],   # 3: natural 3→4 passes rule 1 and keeps w = 1/d²
+    [BIG, BIG, BIG, BIG, BIG],   # 4: last of clip B, no edge: a dead end
+])
+T = 3.0
+
+
+def edge_map(result) -> dict[tuple[int, int], tuple[float, bool]]:
+    e = result.edges
+    return {(s, t): (w, n) for s, t, w, n in zip(e.src.tolist(), e.dst.tolist(),
+                                                  e.weight.tolist(), e.natural.tolist())}
+
+
+def test_seed_rules_by_hand_before_pruning():
+    r = build_graph(HAND, natural_next=NEXT, seg_clip=CLIP, threshold=T, prune=False)
+    got = edge_map(r)
+    eps = ZERO_FLOOR * T
+    w2 = {0: 1 / 2.0 ** 2, 3: 1 / eps ** 2}
+    want = {
+        (0, 1): (7.0 / 8.25, True), (0, 2): (1.0 / 8.25, False), (0, 3): (0.25 / 8.25, False),
+        (1, 2): (1.0, True),
+        (2, 0): (w2[0] / (w2[0] + w2[3]), False), (2, 3): (w2[3] / (w2[0] + w2[3]), False),
+        (3, 0): (1.0 / 1.25, False), (3, 4): (0.25 / 1.25, True),
+    }
+    assert set(got) == set(want)
+    for k, (w, nat) in want.items():
+        assert got[k][0] == pytest.approx(w, rel=1e-12), k
+        assert got[k][1] == nat, k
+    d = dict(zip(zip(r.edges.src.tolist(), r.edges.dst.tolist()), r.edges.distance.tolist()))
+    assert d[(0, 1)] == 5.0 and d[(2, 3)] == 0.0
+    s = r.summary
+    assert s["dead_ends_before_pruning"] == 1 and s["nodes"] == 5
+    assert s["natural_edges"] == 3 and s["transitions"] == 5
+    assert s["cross_clip_transitions"] == 3           # 0→3, 2→3, 3→0
+
+
+def test_seed_rules_by_hand_after_pruning():
+    r = build_graph(HAND, natural_next=NEXT, seg_clip=CLIP, threshold=T)
+    got = edge_map(r)
+    assert r.nodes.tolist() == [0, 1, 2, 3]
+    assert r.removed == {"dead_end": [4], "not_in_largest_scc": []}
+    assert r.summary["removed_nodes"] == "4"
+    assert got[(3, 0)] == (1.0, False)                 # 3→4 went with node 4: renormalised
+    assert got[(0, 1)][0] == pytest.approx(7.0 / 8.25)
+    assert r.summary["scc_fraction"] == pytest.approx(0.8)
+
+
+def test_self_edges_only_when_asked():
+    r = build_graph(HAND, natural_next=NEXT, seg_clip=CLIP, threshold=T, self_edges=True,
+                    prune=False)
+    got = edge_map(r)
+    assert got[(1, 1)][0] == pytest.approx(1 / 8) and got[(1, 2)][0] == pytest.approx(7 / 8)
+    assert (1, 1) not in edge_map(build_graph(HAND, natural_next=NEXT, threshold=T, prune=False))
+
+
+def test_successor_factor_is_a_parameter():
+    r = build_graph(HAND, natural_next=NEXT, threshold=T, successor_factor=3.0, prune=False)
+    assert edge_map(r)[(0, 1)][0] == pytest.approx(3.0 / 4.25)
+
+
+def test_local_minima_keep_only_minima_of_the_map():
+    # One clip of 4 segments and one of 2; d is low around (1, 2) with its minimum at (1, 2).
+    nxt = np.array([1, 2, 3, -1, 5, -1])
+    d = np.full((6, 6), 5.0)
+    d[0:3, 1:4] = [[2.0, 1.5, 2.5], [1.8, 1.0, 1.9], [2.2, 1.6, 2.4]]
+    d[3, 4] = 1.2     # rows 2 and 3 are neighbours (same clip) …
+    d[2, 4] = 0.5     # … so (3, 4) sees the lower (2, 4); columns 3 and 4 are not neighbours
+    s, t, _ = candidate_edges(d, 3.0, local_minima=True, natural_next=nxt)
+    pairs = set(zip(s.tolist(), t.tolist()))
+    assert (1, 2) in pairs and (2, 4) in pairs
+    assert (3, 4) not in pairs                 # its neighbour (2, 4) is lower
+    assert (0, 1) not in pairs and (1, 1) not in pairs and (0, 2) not in pairs
+    # A low value in another clip's column is not a neighbour: (2, 3) vs (2, 4).
+    d2 = d.copy()
+    d2[2, 3] = 0.7
+    d2[2, 4] = 0.1
+    s, t, _ = candidate_edges(d2, 3.0, local_minima=True, natural_next=nxt)
+    assert (2, 3) in set(zip(s.tolist(), t.tolist()))
+
+
+@st.composite
+def graphs(draw):
+    sizes = draw(st.lists(st.integers(1, 5), min_size=1, max_size=4))
+    n = sum(sizes)
+    clip = np.repeat(np.arange(len(sizes)), sizes)
+    nxt = np.where(np.append(clip[1:] == clip[:-1], False), np.arange(1, n + 1), -1)
+    vals = draw(st.lists(st.sampled_from([0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0]),
+                         min_size=n * n, max_size=n * n))
+    d = np.array(vals).reshape(n, n)
+    t = draw(st.sampled_from([0.75, 1.25, 2.5, 5.0]))
+    return d, nxt, clip, t
+
+
+@settings(max_examples=150, deadline=None)
+@given(graphs(), st.booleans(), st.booleans())
+def test_properties_unpruned(g, self_edges, local_minima):
+    d, nxt, clip, t = g
+    r = build_graph(d, natural_next=nxt, seg_clip=clip, threshold=t, self_edges=self_edges,
+                    local_minima=local_minima, prune=False)
+    e = r.edges
+    n = nxt.size
+    sums = np.bincount(e.src, weights=e.weight, minlength=n)
+    has_out = np.bincount(e.src, minlength=n) > 0
+    np.testing.assert_allclose(sums[has_out], 1.0, rtol=1e-12)
+    assert (e.weight > 0).all() and np.isfinite(e.weight).all()
+    pairs = set(zip(e.src.tolist(), e.dst.tolist()))
+    for i in range(n):
+        if nxt[i] >= 0:
+            assert (i, int(nxt[i])) in pairs                      # natural edges always there
+        if not self_edges:
+            assert (i, i) not in pairs
+    # Rule 1 edges are exactly the sub-threshold pairs (local minima only remove)
+    rule1 = {(i, j) for i, j in zip(*np.nonzero(d < t)) if self_edges or i != j}
+    trans = {(s, u) for s, u, nat in zip(e.src.tolist(), e.dst.tolist(), e.natural) if not nat}
+    assert trans <= rule1
+    if not local_minima:
+        assert trans == {p for p in rule1 if nxt[p[0]] != p[1]}
+    # Rule 2's factor: a natural edge not passing rule 1 weighs 7 × the heaviest other edge.
+    for i in range(n):
+        j = int(nxt[i])
+        out = e.src == i
+        if j < 0 or d[i, j] < t or out.sum() < 2:
+            continue
+        w_nat = e.weight[out & (e.dst == j)][0]
+        w_other = e.weight[out & (e.dst != j)].max()
+        assert w_nat == pytest.approx(7.0 * w_other, rel=1e-9)
+
+
+@settings(max_examples=150, deadline=None)
+@given(graphs(), st.booleans())
+def test_properties_pruned(g, local_minima):
+    d, nxt, clip, t = g
+    try:
+        r = build_graph(d, natural_next=nxt, seg_clip=clip, threshold=t, local_minima=local_minima)
+    except InputError as err:
+        assert "cycle" in str(err)
+        return
+    e = r.edges
+    kept = set(r.nodes.tolist())
+    assert set(e.src.tolist()) == kept                       # no dead end after pruning
+    assert set(e.dst.tolist()) <= kept
+    g_ = nx.DiGraph(list(zip(e.src.tolist(), e.dst.tolist())))
+    assert nx.is_strongly_connected(g_)
+    sums = np.bincount(e.src, weights=e.weight)
+    np.testing.assert_allclose(sums[r.nodes], 1.0, rtol=1e-12)
+    removed = set(r.removed["dead_end"]) | set(r.removed["not_in_largest_scc"])
+    assert removed == set(range(nxt.size)) - kept
+
+
+@settings(max_examples=60, deadline=None)
+@given(graphs())
+def test_auto_threshold_reaches_coverage_when_possible(g):
+    d, nxt, clip, _ = g
+    if nxt.size < 2:
+        return
+    t, info = auto_threshold(d, nxt)
+    best = build_graph(d, natural_next=nxt, threshold=float(d.max()) + 1, prune=False)
+    s, u = best.edges.src, best.edges.dst
+    reach = len(max(nx.strongly_connected_components(nx.DiGraph(list(zip(s.tolist(), u.tolist())))),
+                    key=len)) / nxt.size if s.size else 0
+    r = build_graph(d, natural_next=nxt, threshold=t, prune=False)
+    s, u = r.edges.src, r.edges.dst
+    comps = nx.strongly_connected_components(nx.DiGraph(list(zip(s.tolist(), u.tolist()))))
+    got = len(max(comps, key=len)) / nxt.size if s.size else 0
+    assert got >= min(0.9, reach) - 1e-12
+    assert t >= np.quantile(d[~np.eye(nxt.size, dtype=bool)], 0.01) - 1e-12
+
+
+def test_errors():
+    with pytest.raises(InputError, match="at least one segment"):
+        build_graph(np.zeros((0, 0)), natural_next=np.zeros(0, dtype=np.int64), threshold=1.0)
+    with pytest.raises(InputError, match="finite"):
+        bad = HAND.copy()
+        bad[2, 1] = np.nan
+        build_graph(bad, natural_next=NEXT, threshold=T)
+    with pytest.raises(InputError, match="5×5"):
+        build_graph(np.zeros((4, 4)), natural_next=NEXT, threshold=T)
+    with pytest.raises(InputError, match="cycle"):
+        build_graph(np.full((3, 3), 9.0), natural_next=np.array([1, 2, -1]), threshold=1.0)
+    with pytest.raises(InputError, match="threshold"):
+        build_graph(HAND, natural_next=NEXT, threshold=-1.0)
+    with pytest.raises(InputError, match="successor"):
+        build_graph(HAND, natural_next=NEXT, threshold=T, successor_factor=0)
+
+
+def test_seed_weights_zero_distance_is_finite():
+    e = seed_weights(np.array([0, 0]), np.array([1, 2]), np.array([0.0, 1.0]),
+                     np.array([-1, -1, -1]), threshold=2.0)
+    assert np.isfinite(e.weight).all()
+    assert e.weight[0] / e.weight[1] == pytest.approx(1.0 / (ZERO_FLOOR * 2.0) ** 2)
+
+
+# ---- files and the CLI ------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def tiny_files(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("tinygraph")
+    seg = segments_of(tmp, [smooth_channels(240, 21), smooth_channels(180, 22)], 20, 5)
+    write_distances(tmp / "d.h5", seg)
+    return tmp, seg
+
+
+def test_cli_graph_files_and_determinism(tiny_files, tmp_path, capsys):
+    tmp, seg = tiny_files
+    out = tmp_path / "g.graphml"
+    args = ["graph", str(tmp / "d.h5"), str(seg.path), "-o", str(out)]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "nodes kept" in printed and "transitions" in printed
+    first = out.read_bytes()
+    summary = json.loads((tmp_path / "g.json").read_text())
+    assert main(args) == 0
+    assert out.read_bytes() == first                     # byte-identical
+    g = read_graph(out)
+    assert g.graph["segments_fingerprint"] == seg.fingerprint == summary["segments_fingerprint"]
+    assert g.number_of_nodes() == summary["nodes"]
+    assert list(g.nodes) == sorted(g.nodes)
+    for node, a in g.nodes(data=True):
+        assert a["clip"] == seg.clip_names[a["clip_index"]]
+        assert (a["start"], a["stop"]) == (seg.seg_start[node], seg.seg_stop[node])
+        out_w = [d["weight"] for _, _, d in g.out_edges(node, data=True)]
+        assert out_w and sum(out_w) == pytest.approx(1.0)
+    for u, v, a in g.edges(data=True):
+        assert a["natural"] == (v == u + 1 and seg.seg_clip[u] == seg.seg_clip[v])
+    for key in ("nodes", "natural_edges", "transitions", "cross_clip_transitions", "scc_fraction",
+                "dead_ends_before_pruning", "removed_nodes", "threshold", "successor_factor"):
+        assert key in g.graph and key in summary
+    assert summary["removed_nodes"] == g.graph["removed_nodes"]
+
+
+def test_cli_options(tiny_files, tmp_path):
+    tmp, seg = tiny_files
+    out = tmp_path / "g.graphml"
+    base = ["graph", str(tmp / "d.h5"), str(seg.path), "-o", str(out)]
+    assert main(base + ["--threshold", "1e9", "--no-prune", "--self-edges"]) == 0
+    g = read_graph(out)
+    assert g.number_of_nodes() == seg.n and g.number_of_edges() == seg.n * seg.n
+    assert main(base + ["--local-minima", "--successor-factor", "3"]) == 0
+    s = json.loads((tmp_path / "g.json").read_text())
+    assert s["local_minima"] is True and s["successor_factor"] == 3.0
+
+
+def test_cli_fingerprint_mismatch(tiny_files, tmp_path, capsys):
+    tmp, seg = tiny_files
+    other = segments_of(tmp_path, [smooth_channels(120, 23)], 20, 5, name="other")
+    out = tmp_path / "g.graphml"
+    assert main(["graph", str(tmp / "d.h5"), str(other.path), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ERROR") and "fingerprint" in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_cli_non_finite_and_bad_files(tiny_files, tmp_path, capsys):
+    tmp, seg = tiny_files
+    bad = tmp_path / "bad.h5"
+    with h5py.File(tmp / "d.h5") as src, h5py.File(bad, "w") as dst:
+        for k, v in src.attrs.items():
+            dst.attrs[k] = v
+        m = src["distances"][()]
+        m[3, 4] = np.inf
+        dst["distances"] = m
+    out = tmp_path / "g.graphml"
+    assert main(["graph", str(bad), str(seg.path), "-o", str(out)]) == 2
+    assert "finite" in capsys.readouterr().err and not out.exists()
+    assert main(["graph", str(seg.path), str(seg.path), "-o", str(out)]) == 2
+    assert "mgpipe-distances" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["graph", str(tmp / "d.h5"), str(seg.path), "-o", str(out), "-t", "x"])
+
+
+# ---- real data ----------------------------------------------------------------------------------
+
+@pytest.fixture(scope="session")
+def walker_fwd3_segments(tmp_path_factory):
+    root = data_path("walker_fwd3")
+    tmp = tmp_path_factory.mktemp("walker_fwd3")
+    clips = []
+    for amc in sorted(root.glob("*.AMC")):
+        out = tmp / f"{amc.stem}.h5"
+        convert(root / "walker.ASF", amc, out)
+        clips.append(out)
+    return write_segments(tmp / "segments.h5", clips, 30, 10)    # the CLI defaults
+
+
+def test_walker_fwd3_graph_at_defaults(walker_fwd3_segments, tmp_path):
+    seg = walker_fwd3_segments
+    assert seg.n == 504
+    d = tmp_path / "d.h5"
+    out = tmp_path / "g.graphml"
+    assert main(["distances", str(seg.path), "-o", str(d)]) == 0
+    assert main(["graph", str(d), str(seg.path), "-o", str(out)]) == 0
+    s = json.loads(out.with_suffix(".json").read_text())
+    assert s["scc_fraction"] >= 0.9
+    assert s["cross_clip_transitions"] > 0
+    assert s["clips"] == 3
+    g = read_graph(out)
+    assert all(g.out_degree(v) > 0 for v in g)
+    assert nx.is_strongly_connected(g)
+    clips = {v: a["clip_index"] for v, a in g.nodes(data=True)}
+    assert sum(clips[u] != clips[v] for u, v in g.edges) == s["cross_clip_transitions"]
