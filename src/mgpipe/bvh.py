@@ -1,14 +1,19 @@
-"""BVH reading (to check our kinematics against independent conversions) and joint positions."""
+"""BVH reading (to check our kinematics against independent conversions), joint positions, and writing."""
 
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .errors import InputError
+
+if TYPE_CHECKING:
+    from .acclaim import Skeleton
+    from .kinematics import Rig
 
 
 @dataclass
@@ -96,3 +101,98 @@ def read_bvh(path: str | os.PathLike) -> BVH:
         raise InputError(path, i + 3, f"expected {n} rows of {total} values", f"found {data.size} values")
     return BVH(names=names, parents=np.array(parents), offsets=np.array(offsets), channels=channels,
                motion=data.reshape(n, total), frame_time=ft)
+
+
+# --------------------------------------------------------------------------------------------
+# writing
+
+BVH_ROTATION = "ZXY"   # channel order (intrinsic: R = Rz · Rx · Ry), as in the CMU BVH conversions
+
+
+def bvh_rotations(rig: "Rig", local_rotations: np.ndarray) -> np.ndarray:
+    """Per joint the rotation a BVH joint carries, (F, J, 3, 3): ``C · M · Cᵀ`` = ``G_parent⁻¹ G_b``.
+
+    BVH joint b sits at the *start* of ASF bone b (its OFFSET is the parent bone's vector), so its
+    global rotation must be ``G_b``; relative to the parent that is ``C_b M_b C_bᵀ`` (for the root
+    the global rotation itself). With identity rotations the rest pose is the ASF rest pose.
+    """
+    n, j = local_rotations.shape[:2]
+    m = Rotation.from_quat(local_rotations.reshape(-1, 4)).as_matrix().reshape(n, j, 3, 3)
+    return rig.axes[None] @ m @ np.swapaxes(rig.axes, -1, -2)[None]
+
+
+def format_bvh(skeleton: "Skeleton", root_translation: np.ndarray, local_rotations: np.ndarray,
+               fps: float, decimals: int = 6) -> bytes:
+    """BVH text whose forward kinematics reproduces the ASF joint positions (see ``write_bvh``)."""
+    import warnings
+
+    from .kinematics import Rig
+    from .textformat import format_table
+
+    rig = Rig.from_skeleton(skeleton)
+    n = local_rotations.shape[0]
+    if local_rotations.shape[1] != rig.n_joints or root_translation.shape != (n, 3):
+        raise ValueError(f"expected pose arrays for {rig.n_joints} joints and {n} frames")
+    children: dict[int, list[int]] = {i: [] for i in range(rig.n_joints)}
+    for i, p in enumerate(rig.parents.tolist()):
+        if p >= 0:
+            children[p].append(i)
+    chan_rot = " ".join(f"{a}rotation" for a in BVH_ROTATION)
+    lines: list[str] = ["HIERARCHY"]
+
+    def off(v: np.ndarray) -> str:
+        return " ".join(f"{x:.{decimals}f}" for x in (np.round(np.asarray(v, dtype=float), decimals) + 0.0))
+
+    def emit(i: int, depth: int) -> None:
+        pad = "  " * depth
+        if i == 0:
+            lines.append(f"ROOT {rig.names[0]}")
+            lines.append("{")
+            lines.append(f"  OFFSET {off(np.zeros(3))}")
+            lines.append(f"  CHANNELS 6 Xposition Yposition Zposition {chan_rot}")
+        else:
+            lines.append(f"{pad}JOINT {rig.names[i]}")
+            lines.append(pad + "{")
+            lines.append(f"{pad}  OFFSET {off(rig.offsets[rig.parents[i]])}")
+            lines.append(f"{pad}  CHANNELS 3 {chan_rot}")
+        for c in children[i]:
+            emit(c, depth + 1)
+        if not children[i]:
+            lines.extend([f"{pad}  End Site", pad + "  {", f"{pad}    OFFSET {off(rig.offsets[i])}",
+                          pad + "  }"])
+        lines.append(pad + "}")
+
+    emit(0, 0)
+    order: list[int] = []          # joints in the order the hierarchy lists them (depth first)
+    stack = [0]
+    while stack:
+        i = stack.pop()
+        order.append(i)
+        stack.extend(reversed(children[i]))
+    rot = bvh_rotations(rig, local_rotations)[:, order]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")    # gimbal lock: the angles still give the same matrix
+        ang = Rotation.from_matrix(rot.reshape(-1, 3, 3)).as_euler(BVH_ROTATION, degrees=True)
+    ang = np.unwrap(ang.reshape(n, len(order), 3), period=360.0, axis=0)
+    table = np.concatenate([root_translation, ang.reshape(n, -1)], axis=1)
+    lines += ["MOTION", f"Frames: {n}", f"Frame Time: {1.0 / fps:.8f}"]
+    head = ("\n".join(lines) + "\n").encode("ascii")
+    return head + (format_table(table, decimals) if n else b"")
+
+
+def write_bvh(path: str | os.PathLike, skeleton: "Skeleton", root_translation: np.ndarray,
+              local_rotations: np.ndarray, fps: float = 120.0) -> None:
+    """Write a pose (our layout: root translation + local ``M_j`` quaternions) as BVH, atomically.
+
+    One BVH joint per ASF bone, named after it, placed at the bone's start: OFFSET = the parent
+    bone's ``direction · length`` (zero under the root), an End Site carries a leaf bone's own
+    vector. Rotations are ``C·M·Cᵀ`` in ZXY channels, so BVH joint positions equal our FK's bone
+    ends (a bone's end = its children's BVH joint, or its End Site for a leaf).
+    """
+    from .atomic import atomic_path
+
+    data = format_bvh(skeleton, np.asarray(root_translation, dtype=float),
+                      np.asarray(local_rotations, dtype=float), fps)
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            fh.write(data)

@@ -1,0 +1,147 @@
+"""Re-aligning a segment to where the motion is, and blending across a transition (DESIGN.md §1).
+
+Poses are ``root_translation`` (F,3) plus ``local`` (F,J,4) scipy ``xyzw`` quaternions, joint 0
+being the root's local rotation ``M_root`` (global ``G_root = C_root · M_root · C_rootᵀ``).
+Alignment only rotates about the vertical Y axis and shifts in the ground plane, so only the root
+changes; every other joint's local rotation is carried through untouched.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+
+def blend_weights(nb: int) -> np.ndarray:
+    """``w_i = ½ sin(iπ/(Nb−1) − π/2) + ½``, i = 0…Nb−1: 0 → 1 with zero slope at both ends.
+
+    ``Nb = 1`` has no interior; its single weight is 1 (a cut straight to the new segment).
+    """
+    if nb < 1:
+        raise ValueError(f"blend window must be ≥ 1 frame, got {nb}")
+    if nb == 1:
+        return np.ones(1)
+    i = np.arange(nb)
+    w = 0.5 * np.sin(i * np.pi / (nb - 1) - np.pi / 2) + 0.5
+    w[0], w[-1] = 0.0, 1.0  # exact ends: the first blended frame is segment i's, the last is j's
+    return w
+
+
+def rot_y(theta: np.ndarray | float) -> np.ndarray:
+    """(…,3,3) rotations by ``theta`` radians about +Y (maps +Z towards +X)."""
+    theta = np.asarray(theta, dtype=float)
+    c, s = np.cos(theta), np.sin(theta)
+    out = np.zeros(theta.shape + (3, 3))
+    out[..., 0, 0] = c
+    out[..., 0, 2] = s
+    out[..., 1, 1] = 1.0
+    out[..., 2, 0] = -s
+    out[..., 2, 2] = c
+    return out
+
+
+def root_global(root_local: np.ndarray, c_root: np.ndarray) -> np.ndarray:
+    """Root local quaternions (…,4) → global rotation matrices ``C · M · Cᵀ`` (…,3,3)."""
+    shape = root_local.shape[:-1]
+    m = Rotation.from_quat(root_local.reshape(-1, 4)).as_matrix().reshape(shape + (3, 3))
+    return c_root @ m @ c_root.T
+
+
+def facing_angle(g_root: np.ndarray) -> np.ndarray:
+    """Facing about Y of global root rotations (…,3,3): ``θ = atan2(R[0,2], R[2,2])``."""
+    return np.arctan2(g_root[..., 0, 2], g_root[..., 2, 2])
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of ``xyzw`` quaternions, broadcast over leading axes (``a`` applied last)."""
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw,
+                     aw * bw - ax * bx - ay * by - az * bz], axis=-1)
+
+
+def slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Spherical interpolation of unit quaternions, vectorised over any leading axes.
+
+    ``q`` and ``−q`` are the same rotation, so ``q1`` is flipped onto ``q0``'s hemisphere first
+    (shortest arc). Nearly equal rotations fall back to a normalised lerp (no 0/0).
+    ``t`` broadcasts against ``q0[..., 0]``.
+    """
+    q0 = np.asarray(q0, dtype=float)
+    q1 = np.asarray(q1, dtype=float)
+    t = np.asarray(t, dtype=float)
+    dot = np.sum(q0 * q1, axis=-1)
+    q1 = np.where((dot < 0)[..., None], -q1, q1)
+    dot = np.clip(np.abs(dot), 0.0, 1.0)
+    omega = np.arccos(dot)
+    so = np.sin(omega)
+    tiny = so < 1e-9
+    safe = np.where(tiny, 1.0, so)
+    s0 = np.where(tiny, 1.0 - t, np.sin((1.0 - t) * omega) / safe)
+    s1 = np.where(tiny, t, np.sin(t * omega) / safe)
+    out = s0[..., None] * q0 + s1[..., None] * q1
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+@dataclass(frozen=True)
+class GroundTransform:
+    """Rotation by ``angle`` about Y and a ground-plane shift taking ``origin`` to ``target``.
+
+    ``T_d[n] = R_y(angle) · (T[n] − origin) + target`` in (x, z); height y stays as captured;
+    ``G_d[n] = R_y(angle) · G[n]``. One transform holds for a whole run of natural successors.
+    """
+
+    angle: float = 0.0
+    origin: tuple[float, float] = (0.0, 0.0)   # (x, z) of the source point that lands on target
+    target: tuple[float, float] = (0.0, 0.0)
+
+    @property
+    def is_identity(self) -> bool:
+        return self.angle == 0.0 and self.origin == self.target
+
+    def apply(self, root_translation: np.ndarray, root_local: np.ndarray, c_root: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """Transformed (root_translation (F,3), root local quaternions (F,4)); identity → inputs."""
+        if self.is_identity:
+            return root_translation, root_local
+        c, s = np.cos(self.angle), np.sin(self.angle)
+        x = root_translation[:, 0] - self.origin[0]
+        z = root_translation[:, 2] - self.origin[1]
+        t = np.empty_like(root_translation)
+        t[:, 0] = c * x + s * z + self.target[0]
+        t[:, 1] = root_translation[:, 1]
+        t[:, 2] = -s * x + c * z + self.target[1]
+        # G' = R_y G  ⇔  M' = (Cᵀ R_y C) M for the root's local rotation.
+        q = Rotation.from_matrix(c_root.T @ rot_y(self.angle) @ c_root).as_quat()
+        return t, quat_mul(q, root_local)
+
+
+def align(source_t0: np.ndarray, source_q0: np.ndarray, dest_t0: np.ndarray, dest_q0: np.ndarray,
+          c_root: np.ndarray) -> GroundTransform:
+    """The transform putting a segment's first frame (``source_*``) where the motion is (``dest_*``).
+
+    ``angle = θ_d − θ_o`` (facing of the destination minus facing of the source first frame),
+    ``origin`` = the source first frame's ground position, ``target`` = the destination's.
+    """
+    theta_o = facing_angle(root_global(source_q0, c_root))
+    theta_d = facing_angle(root_global(dest_q0, c_root))
+    return GroundTransform(angle=float(theta_d - theta_o),
+                           origin=(float(source_t0[0]), float(source_t0[2])),
+                           target=(float(dest_t0[0]), float(dest_t0[2])))
+
+
+def blend(a_translation: np.ndarray, a_local: np.ndarray, b_translation: np.ndarray,
+          b_local: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Blend two aligned pose windows frame by frame: lerp the root position, slerp every joint.
+
+    ``a_*`` is the outgoing motion (weight ``1 − w``), ``b_*`` the incoming one (weight ``w``);
+    shapes (Nb,3) and (Nb,J,4), ``weights`` (Nb,).
+    """
+    w = np.asarray(weights, dtype=float)
+    t = (1.0 - w)[:, None] * a_translation + w[:, None] * b_translation
+    q = slerp(a_local, b_local, w[:, None])
+    return t, q

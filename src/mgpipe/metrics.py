@@ -1,0 +1,152 @@
+"""Quality of synthesised motion against its sources (DESIGN.md §6), from joint positions.
+
+Every figure is computed the same way for the output and for each source clip, so the ratios say
+whether the transitions added anything the capture did not already have. Units are SI: positions
+are scaled by the skeleton's metres per unit and frame differences by the frame rate.
+
+- ``root_step_max`` (m/frame): largest horizontal (x, z) root displacement between two frames.
+- ``accel_max``, ``accel_p999`` (m/s²): ``|p[t+1] − 2 p[t] + p[t−1]| · fps²`` over every joint
+  and interior frame; max and 99.9th percentile. A cut shows up as a spike in one or two frames.
+- ``skating`` (m/s): mean horizontal speed of the feet while they are in ground contact
+  (``skating_p95``: its 95th percentile). Foot point = the end of ``lfoot`` / ``rfoot`` (the ball
+  of the foot, where a planted foot pivots; the toe tips are noisier markers). Contact rule, per
+  foot: height ≤ that motion's low height (5th percentile of the point's height) + 2 cm **and**
+  |vertical speed| ≤ 0.15 m/s. Speeds are central differences.
+- ``clips_visited``, ``nodes_visited``, ``transitions`` (from ``path.tsv``): diversity.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from .acclaim import parse_amc, parse_asf
+from .atomic import write_text
+from .kinematics import Rig, motion_positions
+
+FEET = ("lfoot", "rfoot")
+CONTACT_MARGIN_M = 0.02
+CONTACT_VSPEED_MPS = 0.15
+LOW_PERCENTILE = 5.0
+
+
+def foot_contact(positions: np.ndarray, joint_names: Sequence[str], fps: float,
+                 meters_per_unit: float, feet: Sequence[str] = FEET
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Contact mask and horizontal speed (m/s), both (F−2, feet), for interior frames 1…F−2."""
+    idx = [list(joint_names).index(f) for f in feet]
+    p = positions[:, idx] * meters_per_unit                      # (F, feet, 3)
+    v = (p[2:] - p[:-2]) * (0.5 * fps)
+    y = p[1:-1, :, 1]
+    low = np.percentile(p[:, :, 1], LOW_PERCENTILE, axis=0)
+    contact = (y <= low + CONTACT_MARGIN_M) & (np.abs(v[..., 1]) <= CONTACT_VSPEED_MPS)
+    return contact, np.hypot(v[..., 0], v[..., 2])
+
+
+def motion_metrics(positions: np.ndarray, joint_names: Sequence[str], fps: float,
+                   meters_per_unit: float) -> dict[str, float]:
+    """Smoothness and skating figures of one motion (positions: F × J × 3, ASF units)."""
+    p = positions * meters_per_unit
+    f = p.shape[0]
+    out: dict[str, float] = {"frames": int(f), "seconds": f / fps}
+    step = np.hypot(*np.diff(p[:, 0][:, [0, 2]], axis=0).T) if f > 1 else np.zeros(1)
+    out["root_step_max"] = float(step.max())
+    if f > 2:
+        acc = np.linalg.norm(p[2:] - 2 * p[1:-1] + p[:-2], axis=-1) * fps ** 2
+        out["accel_max"] = float(acc.max())
+        out["accel_p999"] = float(np.percentile(acc, 99.9))
+        contact, speed = foot_contact(positions, joint_names, fps, meters_per_unit)
+        s = speed[contact]
+        out["contact_fraction"] = float(contact.mean())
+        out["skating"] = float(s.mean()) if s.size else 0.0
+        out["skating_p95"] = float(np.percentile(s, 95)) if s.size else 0.0
+    else:
+        out.update(accel_max=0.0, accel_p999=0.0, contact_fraction=0.0, skating=0.0, skating_p95=0.0)
+    return out
+
+
+def path_metrics(rows: Sequence[dict[str, Any]]) -> dict[str, int]:
+    """Diversity of a walk from its ``path.tsv`` rows."""
+    return {"clips_visited": len({r["clip"] for r in rows}),
+            "nodes_visited": len({r["node"] for r in rows}),
+            "steps": len(rows),
+            "transitions": int(sum(int(r["transition"]) for r in rows))}
+
+
+def evaluate(output: str | os.PathLike, asf: str | os.PathLike,
+             sources: Sequence[str | os.PathLike], *, path: str | os.PathLike | None = None,
+             fps: float = 120.0) -> dict[str, Any]:
+    """Metrics of ``output`` and of every source (all AMC on ``asf``) and the output/source ratios.
+
+    Ratios: root step and accelerations against the largest value over the sources, skating
+    against the worst source clip (what §6 and the tests compare).
+    """
+    skel = parse_asf(asf)
+    rig = Rig.from_skeleton(skel)
+    mpu = skel.meters_per_unit
+
+    def one(p: str | os.PathLike) -> dict[str, float]:
+        return motion_metrics(motion_positions(skel, parse_amc(p, skel), rig), rig.names, fps, mpu)
+
+    report: dict[str, Any] = {"units": {"root_step_max": "m/frame", "accel_max": "m/s^2",
+                                        "accel_p999": "m/s^2", "skating": "m/s",
+                                        "skating_p95": "m/s"},
+                              "fps": fps, "meters_per_unit": mpu,
+                              "contact_rule": f"{'/'.join(FEET)} end height <= {LOW_PERCENTILE:g}th "
+                                              f"percentile + {CONTACT_MARGIN_M} m and |v_y| <= "
+                                              f"{CONTACT_VSPEED_MPS} m/s"}
+    out = one(output)
+    if path is not None:
+        from .synthesis import read_path
+
+        out.update(path_metrics(read_path(path)))
+    report["output"] = {"name": Path(output).name, **out}
+    report["sources"] = [{"name": Path(s).name, **one(s)} for s in sources]
+    if report["sources"]:
+        ratios = {}
+        for k in ("root_step_max", "accel_max", "accel_p999", "skating"):
+            ref = max(s[k] for s in report["sources"])
+            ratios[k] = out[k] / ref if ref > 0 else float("inf")
+        report["ratios"] = ratios
+    return report
+
+
+_COLUMNS = [("frames", "frames", "{:d}"), ("root_step_max", "step mm/f", "{:.2f}"),
+            ("accel_max", "acc max", "{:.0f}"), ("accel_p999", "acc p99.9", "{:.0f}"),
+            ("skating", "skate m/s", "{:.3f}"), ("skating_p95", "skate p95", "{:.3f}"),
+            ("contact_fraction", "contact", "{:.2f}"), ("clips_visited", "clips", "{:d}"),
+            ("nodes_visited", "nodes", "{:d}")]
+
+
+def format_report(report: dict[str, Any]) -> str:
+    """A plain-text table: output, sources, then output / worst-source ratios."""
+    rows = [report["output"]] + list(report["sources"])
+    names = [r["name"] for r in rows] + ["output/worst source"]
+    width = max(len(n) for n in names) + 2
+    head = "motion".ljust(width) + "".join(f"{h:>11}" for _, h, _ in _COLUMNS)
+    lines = [head]
+    for r in rows:
+        cells = []
+        for k, _, fmt in _COLUMNS:
+            v = r.get(k)
+            if v is None:
+                cells.append(f"{'-':>11}")
+            else:
+                v = v * 1000 if k == "root_step_max" else v
+                cells.append(f"{fmt.format(int(v) if fmt == '{:d}' else v):>11}")
+        lines.append(r["name"].ljust(width) + "".join(cells))
+    if "ratios" in report:
+        cells = [f"{report['ratios'][k]:>11.2f}" if k in report["ratios"] else f"{'':>11}"
+                 for k, _, _ in _COLUMNS]
+        lines.append("output/worst source".ljust(width) + "".join(cells))
+    lines.append(f"units: root step mm/frame, acceleration m/s² (|Δ²p|·fps², fps={report['fps']:g}), "
+                 "skating m/s; contact: " + report["contact_rule"])
+    return "\n".join(lines)
+
+
+def write_json(path: str | os.PathLike, report: dict[str, Any]) -> None:
+    write_text(path, json.dumps(report, indent=2, sort_keys=True) + "\n")
