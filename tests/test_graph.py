@@ -329,3 +329,35 @@ def test_walker_fwd3_graph_at_defaults(walker_fwd3_segments, tmp_path):
     assert nx.is_strongly_connected(g)
     clips = {v: a["clip_index"] for v, a in g.nodes(data=True)}
     assert sum(clips[u] != clips[v] for u, v in g.edges) == s["cross_clip_transitions"]
+
+
+def test_graphml_reads_back_like_networkx_writes_it(tiny_files, tmp_path):
+    tmp, seg = tiny_files
+    from mgpipe.distance import open_distances
+    from mgpipe.graph import to_networkx, write_graph
+
+    with open_distances(tmp / "d.h5") as df:
+        r = build_graph(df.distances[()], seg, threshold="auto")
+    write_graph(tmp_path / "ours.graphml", r, seg, segments_fingerprint=seg.fingerprint)
+    ref = to_networkx(r, seg, segments_fingerprint=seg.fingerprint)
+    nx.write_graphml(ref, tmp_path / "nx.graphml")
+    a, b = read_graph(tmp_path / "ours.graphml"), read_graph(tmp_path / "nx.graphml")
+    assert list(a.nodes(data=True)) == list(b.nodes(data=True))
+    assert list(a.edges(data=True)) == list(b.edges(data=True))
+    assert a.graph == b.graph
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(1, 25), st.lists(st.tuples(st.integers(0, 24), st.integers(0, 24)), max_size=80))
+def test_largest_scc_matches_networkx(n, pairs):
+    from mgpipe.graph import largest_scc
+
+    pairs = [(a % n, b % n) for a, b in pairs]
+    src = np.array([p[0] for p in pairs], dtype=np.int64)
+    dst = np.array([p[1] for p in pairs], dtype=np.int64)
+    g = nx.DiGraph()
+    g.add_nodes_from(range(n))
+    g.add_edges_from(pairs)
+    comps = [sorted(c) for c in nx.strongly_connected_components(g)]
+    want = max(comps, key=lambda c: (len(c), -c[0]))
+    assert largest_scc(n, src, dst).tolist() == want

@@ -7,7 +7,8 @@ import time
 
 from ..distance import METRICS, open_distances, parse_weights, write_distances
 from ..errors import InputError
-from ..graph import SUCCESSOR_FACTOR, build_graph, format_summary, write_graph
+from ..graph import (AUTO_COVERAGE, AUTO_QUANTILE, SUCCESSOR_FACTOR, build_graph, format_summary,
+                     write_graph)
 from ..segments import read_segments
 
 
@@ -37,7 +38,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("segments", help="the segments HDF5 the distances were computed from")
     p.add_argument("-o", "--output", required=True, help="GraphML to write (summary: same stem .json)")
     p.add_argument("--threshold", "-t", type=_threshold, default="auto",
-                   help="transition threshold t (distance units) or 'auto' (default)")
+                   help="transition threshold t (distance units) or 'auto' (default): the larger of "
+                        "the --auto-quantile of all distances and the smallest t whose largest "
+                        "strongly connected component holds --auto-coverage of the nodes")
+    p.add_argument("--auto-quantile", type=float, default=AUTO_QUANTILE,
+                   help=f"auto: lower bound as a quantile of the distances (default {AUTO_QUANTILE})")
+    p.add_argument("--auto-coverage", type=float, default=AUTO_COVERAGE,
+                   help=f"auto: node fraction the largest SCC must reach (default {AUTO_COVERAGE})")
     p.add_argument("--successor-factor", type=float, default=SUCCESSOR_FACTOR,
                    help="natural successor weight = factor × max transition weight (default 7)")
     p.add_argument("--self-edges", action="store_true", help="allow i→i transitions")
@@ -75,7 +82,9 @@ def _graph(args: argparse.Namespace) -> int:
         try:
             result = build_graph(dist, seg, threshold=args.threshold,
                                  successor_factor=args.successor_factor, self_edges=args.self_edges,
-                                 local_minima=args.local_minima, prune=args.prune)
+                                 local_minima=args.local_minima, prune=args.prune,
+                                 auto_quantile=args.auto_quantile,
+                                 auto_coverage=args.auto_coverage)
         except InputError as err:
             if err.file is None:
                 raise InputError(args.distances, err.line, err.expected, err.found) from None
