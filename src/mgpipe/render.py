@@ -523,13 +523,15 @@ def plot_transitions(inp: RenderInputs, out: str | os.PathLike) -> Path:
     for a, (fn, label, unit) in zip(axes, series):
         y = fn(inp.positions, fps, mpu)
         src = source_values(inp.seg, fn)
-        p999, mx = float(np.percentile(src, 99.9)), float(src.max())
+        p99, p999, mx = (float(v) for v in (*np.percentile(src, [99, 99.9]), src.max()))
         top = 1.1 * max(float(np.nanmax(y)), p999)
         peaks = seam_peaks(y, win)
         bad = peaks > p999
-        a.axhspan(0, p999, color="#2ca02c", alpha=0.15, lw=0,
-                  label=f"source clips up to their 99.9th percentile ({p999:.3g} {unit})\n"
-                        f"seams above it: {int(bad.sum())} of {win.shape[0]}")
+        a.axhspan(0, p99, color="#2ca02c", alpha=0.22, lw=0,
+                  label=f"source clips up to their 99th percentile ({p99:.3g} {unit})")
+        a.axhspan(p99, p999, color="#2ca02c", alpha=0.09, lw=0,
+                  label=f"… up to their 99.9th percentile ({p999:.3g} {unit});\n"
+                        f"   seams above it: {int(bad.sum())} of {win.shape[0]}")
         mx_label = f"source clips' max ({mx:.3g} {unit})" + ("" if mx <= top else ", off the top")
         a.axhline(mx, color="#2ca02c", ls="--", lw=1.0, label=mx_label)
         _spans(a, win / fps, color="#ff7f0e", alpha=0.25)
@@ -592,28 +594,56 @@ FIGURES = {"distances": plot_distances, "graph": plot_graph, "trajectory": plot_
 
 @dataclass(frozen=True)
 class Camera:
-    """Orthographic camera at azimuth ``az`` (about +Y) looking down by ``el`` (degrees)."""
+    """Orthographic chase camera looking down by ``el`` degrees from ``side`` degrees off the heading.
 
-    az: float = 35.0
-    el: float = 20.0
-    scale: float = 95.0  # pixels per metre
+    The heading is the body's facing (from the hips), smoothed over ``lag`` seconds: a turn first
+    shows as the figure turning, then the camera swings round so the gait stays seen from the side.
+    """
 
-    def basis(self) -> np.ndarray:
-        """(3, 3) rows: screen right, screen up, view direction (into the screen)."""
-        a, e = np.radians(self.az), np.radians(self.el)
-        fwd = np.array([np.sin(a) * np.cos(e), -np.sin(e), np.cos(a) * np.cos(e)])
-        right = np.cross(fwd, [0.0, 1.0, 0.0])
-        right /= np.linalg.norm(right)
-        up = np.cross(right, fwd)
-        return np.stack([right, up, fwd])
+    side: float = 110.0   # 0 = from behind, 90 = from the figure's right, 180 = from the front
+    el: float = 22.0
+    scale: float = 110.0  # pixels per metre
+    lag: float = 2.0
 
 
-def project(points: np.ndarray, target: np.ndarray, cam: Camera, size: tuple[int, int]) -> np.ndarray:
-    """(…, 3) metres → (…, 3) pixel u, pixel v, depth; ``target`` (…, 3) lands at the image's centre-low."""
-    b = cam.basis()
-    rel = (points - target) @ b.T
+def view_basis(az: np.ndarray, el: float) -> np.ndarray:
+    """(n, 3, 3) rows: screen right, screen up, view direction, for view azimuths ``az`` (radians)."""
+    e = np.radians(el)
+    az = np.atleast_1d(np.asarray(az, dtype=float))
+    fwd = np.stack([np.sin(az) * np.cos(e), np.full_like(az, -np.sin(e)), np.cos(az) * np.cos(e)], axis=-1)
+    right = np.stack([-np.cos(az), np.zeros_like(az), np.sin(az)], axis=-1)   # fwd × +Y, normalized
+    up = np.cross(right, fwd)
+    return np.stack([right, up, fwd], axis=1)
+
+
+def project(points: np.ndarray, target: np.ndarray, basis: np.ndarray, scale: float,
+            size: tuple[int, int]) -> np.ndarray:
+    """(n, …, 3) metres → (n, …, 3) pixel u, pixel v, depth under per-frame ``basis`` (n, 3, 3).
+
+    ``target`` (n, 1…, 3) lands at the horizontal centre, 62 % down the image.
+    """
+    rel = np.einsum("nij,n...j->n...i", basis, points - target)
     w, h = size
-    return np.stack([w / 2 + rel[..., 0] * cam.scale, h * 0.62 - rel[..., 1] * cam.scale, rel[..., 2]], axis=-1)
+    return np.stack([w / 2 + rel[..., 0] * scale, h * 0.62 - rel[..., 1] * scale, rel[..., 2]], axis=-1)
+
+
+def facing(positions: np.ndarray, names: list[str], parents: np.ndarray) -> np.ndarray:
+    """(F,) body facing about +Y in radians (atan2(x, z) of forward), from the left/right hips.
+
+    Forward = (left hip − right hip) × up, so a CMU skeleton in its rest pose faces +Z. Without
+    an l*/r* pair under the root, the root's direction of travel stands in.
+    """
+    side = _sides(names)
+    kids = np.flatnonzero(parents == 0)
+    left = [j for j in kids if side[j] == 1]
+    right = [j for j in kids if side[j] == 2]
+    if left and right:
+        across = positions[:, left[0]] - positions[:, right[0]]
+        fwd_x, fwd_z = -across[:, 2], across[:, 0]
+    else:
+        v = np.gradient(positions[:, 0], axis=0) if positions.shape[0] > 1 else np.zeros((1, 3))
+        fwd_x, fwd_z = v[:, 0], v[:, 2]
+    return np.arctan2(fwd_x, fwd_z)
 
 
 def _smooth(x: np.ndarray, width: int) -> np.ndarray:
@@ -642,12 +672,27 @@ def _sides(names: list[str]) -> np.ndarray:
     return out
 
 
-# palette indices
-_BG, _GRID, _GRID0, _TRAIL, _SHADOW, _CENTRE, _LEFT, _RIGHT, _TEXT, _FLASH, _WHITE, _BAR = range(12)
-_CLIP0 = 16
-_PALETTE = [(236, 238, 232), (200, 204, 196), (170, 175, 165), (120, 150, 200), (188, 192, 184),
-            (60, 60, 60), (31, 119, 180), (214, 39, 40), (20, 20, 20), (230, 60, 30), (255, 255, 255),
-            (120, 120, 120)]
+# animation colours (RGB); the GIF palette holds these, their blends with the ground (for the
+# anti-aliased edges of the 2× supersampled drawing) and one solid entry per clip
+_BG, _GRID, _TRAIL, _SHADOW = (236, 238, 232), (198, 202, 194), (110, 140, 200), (186, 190, 182)
+_CENTRE, _LEFT, _RIGHT = (55, 55, 55), (31, 119, 180), (214, 39, 40)
+_TEXT, _FLASH, _WHITE, _BAR = (20, 20, 20), (230, 60, 30), (255, 255, 255), (150, 150, 150)
+_SS = 2  # supersampling factor
+
+
+def gif_palette(clip_rgb: np.ndarray) -> Image.Image:
+    """A fixed palette image: ground blends of every drawing colour, white-on-flash blends, clip colours."""
+    bg = np.array(_BG, dtype=float)
+    base = [_GRID, _TRAIL, _SHADOW, _CENTRE, _LEFT, _RIGHT, _TEXT, _FLASH, _BAR, _WHITE]
+    ramp = np.linspace(0.0, 1.0, 9)[1:, None]
+    cols = [bg] + [ramp * np.array(c, float) + (1 - ramp) * bg for c in base]
+    cols.append(ramp * np.array(_WHITE, float) + (1 - ramp) * np.array(_FLASH, float))
+    table = np.concatenate([np.atleast_2d(c) for c in cols]).round().astype(int)
+    room = 256 - table.shape[0]
+    table = np.concatenate([table, np.asarray(clip_rgb, dtype=int)[:room]]).reshape(-1)
+    pal = Image.new("P", (1, 1))
+    pal.putpalette(table.tolist() + [0] * (768 - table.size))
+    return pal
 
 
 def animation_frames(inp: RenderInputs, fps_out: float, seconds: float) -> np.ndarray:
@@ -662,12 +707,17 @@ def render_animation(inp: RenderInputs, gif: str | os.PathLike, fps_out: float =
                      mp4: str | os.PathLike | None = None) -> int:
     """Stick figure seen from a following camera, with ground grid, trail, shadow and seam flashes.
 
-    Returns the number of frames. All geometry is projected for all frames at once; the per-frame
-    work is only Pillow line drawing into a fixed-palette image.
+    Returns the number of frames. All geometry is projected for all frames at once; per frame,
+    Pillow draws ~100 lines at 2× size, which is box-filtered down (anti-aliasing) and mapped to
+    one fixed palette (so no per-frame colour quantization and stable colours).
     """
     w, h = size
+    big_size = (w * _SS, h * _SS)
+    scale = cam.scale * _SS
     fps, mpu = inp.fps, inp.mpu
     frames = animation_frames(inp, fps_out, seconds)
+    if frames.size == 0:
+        raise InputError(None, None, "expected at least one output frame to animate", "found none")
     pos = inp.positions * mpu                                        # (F, J, 3) metres
     ground = float(np.percentile(pos[..., 1].min(axis=1), 1))
     root = pos[:, 0]
@@ -675,97 +725,93 @@ def render_animation(inp: RenderInputs, gif: str | os.PathLike, fps_out: float =
     target = np.stack([target[:, 0], np.full(len(target), ground + 0.9), target[:, 2]], axis=1)
     names = inp.seg.joint_names
     parents = inp.seg.parents
+    heading = _smooth(np.unwrap(facing(pos, names, parents)), int(fps * cam.lag) | 1)
+    basis = view_basis(heading[frames] + np.radians(cam.side), cam.el)  # (n, 3, 3)
     bones = np.flatnonzero(parents >= 0)
     side = _sides(names)
-    bone_color = np.array([_CENTRE, _LEFT, _RIGHT])[side[bones]]
+    bone_rgb = [(_CENTRE, _LEFT, _RIGHT)[k] for k in side[bones]]
     head = names.index("head") if "head" in names else -1
 
     sel = pos[frames]                                                # (n, J, 3)
     tgt = target[frames][:, None]
-    scr = project(sel, tgt, cam, size)                               # (n, J, 3)
+    scr = project(sel, tgt, basis, scale, big_size)                  # (n, J, 3)
     shadow = sel.copy()
     shadow[..., 1] = ground
-    scr_sh = project(shadow, tgt, cam, size)
+    scr_sh = project(shadow, tgt, basis, scale, big_size)
     depth = (scr[:, bones, 2] + scr[:, parents[bones], 2]) / 2       # painter's order per frame
-    order = np.argsort(-depth, axis=1)
+    order = np.argsort(-depth, axis=1, kind="stable")
 
     # ground grid lines at 1 m, ±R around each frame's target (projected for all frames at once)
     rad = 9
     ticks = np.arange(-rad, rad + 1, dtype=float)
     base = np.floor(target[frames][:, [0, 2]])                       # (n, 2)
+    k = ticks.size
     gx = base[:, None, 0] + ticks[None]                              # (n, K)
     gz = base[:, None, 1] + ticks[None]
-    lo_z, hi_z = base[:, 1:2] - rad, base[:, 1:2] + rad
-    lo_x, hi_x = base[:, 0:1] - rad, base[:, 0:1] + rad
-    k = ticks.size
-    ends_x = np.stack([np.stack([gx, np.full_like(gx, ground), np.repeat(lo_z, k, 1)], -1),
-                       np.stack([gx, np.full_like(gx, ground), np.repeat(hi_z, k, 1)], -1)], 2)
-    ends_z = np.stack([np.stack([np.repeat(lo_x, k, 1), np.full_like(gz, ground), gz], -1),
-                       np.stack([np.repeat(hi_x, k, 1), np.full_like(gz, ground), gz], -1)], 2)
-    grid = project(np.concatenate([ends_x, ends_z], 1), tgt[:, :, None], cam, size)[..., :2]  # (n, 2K, 2, 2)
+    gy = np.full_like(gx, ground)
+    lo_z, hi_z = np.repeat(base[:, 1:2] - rad, k, 1), np.repeat(base[:, 1:2] + rad, k, 1)
+    lo_x, hi_x = np.repeat(base[:, 0:1] - rad, k, 1), np.repeat(base[:, 0:1] + rad, k, 1)
+    ends_x = np.stack([np.stack([gx, gy, lo_z], -1), np.stack([gx, gy, hi_z], -1)], 2)
+    ends_z = np.stack([np.stack([lo_x, gy, gz], -1), np.stack([hi_x, gy, gz], -1)], 2)
+    grid = project(np.concatenate([ends_x, ends_z], 1), tgt[:, :, None], basis, scale, big_size)[..., :2]
     # trail: the root's ground path over the last 4 s
     trail_len = int(4 * fps)
     trail_pts = np.stack([root[:, 0], np.full(len(root), ground), root[:, 2]], axis=1)
 
     clip_idx = _output_clip_index(inp)
-    colors = (clip_colors(len(inp.seg.clip_names)) * 255).round().astype(int)
-    n_pal = min(len(colors), 256 - _CLIP0)
-    palette = list(_PALETTE) + [(0, 0, 0)] * (_CLIP0 - len(_PALETTE)) + [tuple(c) for c in colors[:n_pal]]
-    flat_pal = [v for c in palette for v in c] + [0] * (768 - 3 * len(palette))
+    clip_rgb = [tuple(c) for c in (clip_colors(len(inp.seg.clip_names)) * 255).round().astype(int).tolist()]
+    palette = gif_palette(np.array(clip_rgb))
     win = transition_windows(inp)
     hold = int(0.2 * fps)                     # keep the flash on ≥ 0.2 s so it is seen at 30 fps
     flash = np.zeros(pos.shape[0], dtype=bool)
     for s0, s1 in win:
         flash[s0:max(s1, s0 + hold)] = True
-    big, small = _font(15), _font(12)
-    bar_y = h - 12
-    # timeline bar (clip colours, seams as ticks), drawn once
-    bar = Image.new("P", (w - 20, 6), _BAR)
-    bar.putpalette(flat_pal)
-    bd = ImageDraw.Draw(bar)
-    n_shown = frames[-1] + 1 if frames.size else 1
-    xs = np.linspace(0, w - 20, n_shown + 1)
-    for f0 in range(0, n_shown, max(1, n_shown // (w - 20))):
-        bd.line([(xs[f0], 0), (xs[f0], 5)], fill=_CLIP0 + min(int(clip_idx[f0]), n_pal - 1))
+    big, small = _font(15 * _SS), _font(12 * _SS)
+    S = _SS
+    # timeline bar of the animated span (clip colours, seams as dark ticks), drawn once
+    n_shown = int(frames[-1]) + 1
+    bar_w, bar_h = (w - 20) * S, 6 * S
+    cols = np.minimum((np.arange(bar_w) * n_shown) // bar_w, n_shown - 1)
+    bar_arr = np.array(clip_rgb, dtype=np.uint8)[np.clip(clip_idx[cols], 0, None)]
     for s0, _ in win:
         if s0 < n_shown:
-            bd.line([(xs[s0], 0), (xs[s0], 5)], fill=_TEXT)
+            x = int(s0 * bar_w / n_shown)
+            bar_arr[x:x + S] = _TEXT
+    bar = Image.fromarray(np.repeat(bar_arr[None], bar_h, axis=0), "RGB")
+    bar_y = (h - 12) * S
 
     images: list[Image.Image] = []
     for i, f in enumerate(frames):
-        im = Image.new("P", size, _BG)
-        im.putpalette(flat_pal)
+        im = Image.new("RGB", big_size, _BG)
         d = ImageDraw.Draw(im)
         for (u0, v0), (u1, v1) in grid[i].tolist():
-            d.line([(u0, v0), (u1, v1)], fill=_GRID)
+            d.line([(u0, v0), (u1, v1)], fill=_GRID, width=S)
         lo = max(0, f - trail_len)
         if f - lo >= 2:
-            tr = project(trail_pts[lo:f + 1:4], tgt[i], cam, size)[:, :2]
-            d.line([tuple(p) for p in tr.tolist()], fill=_TRAIL, width=2)
-        sh, sc = scr_sh[i], scr[i]
+            tr = project(trail_pts[None, lo:f + 1:2], tgt[i:i + 1], basis[i:i + 1], scale, big_size)[0, :, :2]
+            d.line([tuple(p) for p in tr.tolist()], fill=_TRAIL, width=2 * S, joint="curve")
+        sh, sc = scr_sh[i, :, :2].tolist(), scr[i, :, :2].tolist()
         for b in bones:
-            d.line([tuple(sh[parents[b], :2]), tuple(sh[b, :2])], fill=_SHADOW, width=5)
+            d.line([tuple(sh[parents[b]]), tuple(sh[b])], fill=_SHADOW, width=5 * S)
         for b_i in order[i]:
             b = bones[b_i]
-            d.line([tuple(sc[parents[b], :2]), tuple(sc[b, :2])], fill=int(bone_color[b_i]), width=4)
+            d.line([tuple(sc[parents[b]]), tuple(sc[b])], fill=bone_rgb[b_i], width=4 * S)
         if head >= 0:
-            c = (sc[head, :2] + sc[parents[head], :2]) / 2
-            r = 0.11 * cam.scale
+            c = ((sc[head][0] + sc[parents[head]][0]) / 2, (sc[head][1] + sc[parents[head]][1]) / 2)
+            r = 0.11 * scale
             d.ellipse([c[0] - r, c[1] - r, c[0] + r, c[1] + r], fill=_CENTRE)
         ci = int(clip_idx[f])
-        d.text((10, 8), f"{inp.dataset}   t = {f / fps:5.2f} s", fill=_TEXT, font=big)
-        d.rectangle([10, 31, 22, 43], fill=_CLIP0 + min(ci, n_pal - 1))
-        d.text((28, 29), f"clip: {inp.seg.clip_names[ci]}", fill=_TEXT, font=small)
+        d.text((10 * S, 8 * S), f"{inp.dataset}   t = {f / fps:5.2f} s", fill=_TEXT, font=big)
+        d.rectangle([10 * S, 31 * S, 22 * S, 43 * S], fill=clip_rgb[ci])
+        d.text((28 * S, 29 * S), f"clip: {inp.seg.clip_names[ci]}", fill=_TEXT, font=small)
         if flash[f]:
-            d.rectangle([w - 118, 6, w - 8, 30], fill=_FLASH)
-            d.text((w - 110, 9), "TRANSITION", fill=_WHITE, font=small)
-        d.text((10, h - 32), "grid 1 m   blue: left, red: right", fill=_TEXT, font=small)
-        im.paste(bar, (10, bar_y))
-        cx = 10 + (f / max(n_shown - 1, 1)) * (w - 21)
-        d.polygon([(cx - 4, bar_y - 6), (cx + 4, bar_y - 6), (cx, bar_y - 1)], fill=_TEXT)
-        images.append(im)
-    if not images:
-        raise InputError(None, None, "expected at least one output frame to animate", "found none")
+            d.rectangle([(w - 118) * S, 6 * S, (w - 8) * S, 30 * S], fill=_FLASH)
+            d.text(((w - 110) * S, 9 * S), "TRANSITION", fill=_WHITE, font=small)
+        d.text((10 * S, (h - 32) * S), "grid 1 m   blue: left, red: right", fill=_TEXT, font=small)
+        im.paste(bar, (10 * S, bar_y))
+        cx = (10 + (f / max(n_shown - 1, 1)) * (w - 21)) * S
+        d.polygon([(cx - 4 * S, bar_y - 6 * S), (cx + 4 * S, bar_y - 6 * S), (cx, bar_y - S)], fill=_TEXT)
+        images.append(im.reduce(S).quantize(palette=palette, dither=Image.Dither.NONE))
 
     durations = np.diff(np.round(np.arange(len(images) + 1) * 100.0 / fps_out)).astype(int) * 10
     with atomic_path(gif) as tmp:
