@@ -59,13 +59,16 @@ def motion_metrics(positions: np.ndarray, joint_names: Sequence[str], fps: float
         acc = np.linalg.norm(p[2:] - 2 * p[1:-1] + p[:-2], axis=-1) * fps ** 2
         out["accel_max"] = float(acc.max())
         out["accel_p999"] = float(np.percentile(acc, 99.9))
-        contact, speed = foot_contact(positions, joint_names, fps, meters_per_unit)
-        s = speed[contact]
-        out["contact_fraction"] = float(contact.mean())
-        out["skating"] = float(s.mean()) if s.size else 0.0
-        out["skating_p95"] = float(np.percentile(s, 95)) if s.size else 0.0
+        out.update(contact_fraction=float("nan"), skating=float("nan"), skating_p95=float("nan"))
+        if all(f in joint_names for f in FEET):        # skeletons without the CMU feet: no skating
+            contact, speed = foot_contact(positions, joint_names, fps, meters_per_unit)
+            s = speed[contact]
+            out["contact_fraction"] = float(contact.mean())
+            out["skating"] = float(s.mean()) if s.size else 0.0
+            out["skating_p95"] = float(np.percentile(s, 95)) if s.size else 0.0
     else:
-        out.update(accel_max=0.0, accel_p999=0.0, contact_fraction=0.0, skating=0.0, skating_p95=0.0)
+        out.update(accel_max=0.0, accel_p999=0.0, contact_fraction=float("nan"),
+                   skating=float("nan"), skating_p95=float("nan"))
     return out
 
 
@@ -110,7 +113,7 @@ def evaluate(output: str | os.PathLike, asf: str | os.PathLike,
         ratios = {}
         for k in ("root_step_max", "accel_max", "accel_p999", "skating"):
             ref = max(s[k] for s in report["sources"])
-            ratios[k] = out[k] / ref if ref > 0 else float("inf")
+            ratios[k] = out[k] / ref if ref > 0 else float("nan")
         report["ratios"] = ratios
     return report
 
@@ -133,20 +136,31 @@ def format_report(report: dict[str, Any]) -> str:
         cells = []
         for k, _, fmt in _COLUMNS:
             v = r.get(k)
-            if v is None:
+            if v is None or (isinstance(v, float) and not np.isfinite(v)):
                 cells.append(f"{'-':>11}")
             else:
                 v = v * 1000 if k == "root_step_max" else v
                 cells.append(f"{fmt.format(int(v) if fmt == '{:d}' else v):>11}")
         lines.append(r["name"].ljust(width) + "".join(cells))
     if "ratios" in report:
-        cells = [f"{report['ratios'][k]:>11.2f}" if k in report["ratios"] else f"{'':>11}"
-                 for k, _, _ in _COLUMNS]
+        cells = [f"{report['ratios'][k]:>11.2f}" if np.isfinite(report["ratios"].get(k, np.nan))
+                 else f"{'':>11}" for k, _, _ in _COLUMNS]
         lines.append("output/worst source".ljust(width) + "".join(cells))
     lines.append(f"units: root step mm/frame, acceleration m/s² (|Δ²p|·fps², fps={report['fps']:g}), "
                  "skating m/s; contact: " + report["contact_rule"])
     return "\n".join(lines)
 
 
+def _plain(v: Any) -> Any:
+    """JSON-safe: NaN (a figure that does not apply) becomes null."""
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, float) and not np.isfinite(v):
+        return None
+    return v
+
+
 def write_json(path: str | os.PathLike, report: dict[str, Any]) -> None:
-    write_text(path, json.dumps(report, indent=2, sort_keys=True) + "\n")
+    write_text(path, json.dumps(_plain(report), indent=2, sort_keys=True, allow_nan=False) + "\n")

@@ -1,0 +1,105 @@
+"""BVH export: BVH forward kinematics of the written file reproduces our joint positions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from mgpipe.acclaim import parse_amc, parse_asf
+from mgpipe.bvh import read_bvh, write_bvh
+from mgpipe.cli import main
+from mgpipe.kinematics import Rig, forward_kinematics, motion_to_pose
+from mgpipe.store import convert
+
+from conftest import FIXTURES, data_path
+
+
+def bone_end_columns(rig: Rig, bvh) -> list[int]:
+    """BVH joint holding each ASF joint's position: the root itself; for a bone its end, i.e. its
+    first child's BVH joint, or its End Site for a leaf."""
+    cols = [bvh.names.index(rig.names[0])]
+    for j in range(1, rig.n_joints):
+        kids = np.flatnonzero(rig.parents == j)
+        cols.append(bvh.names.index(rig.names[kids[0]] if kids.size else rig.names[j] + "_End"))
+    return cols
+
+
+def bvh_error(tmp_path, skel, root_t, local) -> float:
+    rig = Rig.from_skeleton(skel)
+    out = tmp_path / "x.bvh"
+    write_bvh(out, skel, root_t, local, fps=120.0)
+    b = read_bvh(out)
+    ours = forward_kinematics(rig, root_t, local)[0]
+    return float(np.abs(b.positions()[:, bone_end_columns(rig, b)] - ours).max())
+
+
+def test_tiny_random_poses(tmp_path, tiny_asf):
+    skel = parse_asf(tiny_asf)
+    rig = Rig.from_skeleton(skel)
+    n = 50
+    rng = np.random.default_rng(0)
+    local = Rotation.random(n * rig.n_joints, random_state=1).as_quat().reshape(n, rig.n_joints, 4)
+    local[:, [j for j, d in enumerate(rig.rot_dofs) if not d]] = [0, 0, 0, 1]
+    assert bvh_error(tmp_path, skel, rng.normal(size=(n, 3)) * 20, local) < 1e-4
+
+
+def test_rest_pose_is_the_asf_rest_pose(tmp_path, tiny_asf):
+    skel = parse_asf(tiny_asf)
+    rig = Rig.from_skeleton(skel)
+    local = np.zeros((1, rig.n_joints, 4))
+    local[..., 3] = 1
+    write_bvh(tmp_path / "rest.bvh", skel, np.zeros((1, 3)), local, fps=120)
+    b = read_bvh(tmp_path / "rest.bvh")
+    np.testing.assert_allclose(b.motion, 0, atol=1e-12)
+    pos = b.positions()[0, bone_end_columns(rig, b)]
+    # bone ends at rest: sums of direction·length down the chain (hip 2 right, thigh/shin 7 down)
+    np.testing.assert_allclose(pos, [[0, 0, 0], [2, 0, 0], [2, -7, 0], [2, -14, 0]], atol=1e-6)
+    text = (tmp_path / "rest.bvh").read_text()
+    assert text.count("JOINT") == rig.n_joints - 1 and text.count("End Site") == 1
+    assert "Frames: 1" in text and "Frame Time: 0.00833333" in text
+
+
+@pytest.mark.parametrize("folder, asf, amc", [
+    ("walker_fwd3", "walker.ASF", "walk_fwd_circle.AMC"),
+    ("cmu_multi_subject/01", "01.asf", "01_01.amc"),
+])
+def test_real_clips(tmp_path, folder, asf, amc):
+    skel = parse_asf(data_path(*folder.split("/"), asf))
+    m = parse_amc(data_path(*folder.split("/"), amc), skel)
+    m.channels, m.frame_numbers = m.channels[:800], m.frame_numbers[:800]
+    t, q = motion_to_pose(skel, m)
+    err = bvh_error(tmp_path, skel, t, q)
+    assert err < 1e-3, err
+
+
+def test_wrong_channel_order_is_detected(tmp_path):
+    """Negative control: reading our ZXY angles as XYZ breaks the match."""
+    skel = parse_asf(data_path("walker_fwd3", "walker.ASF"))
+    m = parse_amc(data_path("walker_fwd3", "walk_fwd_curve2.AMC"), skel)
+    m.channels, m.frame_numbers = m.channels[:200], m.frame_numbers[:200]
+    t, q = motion_to_pose(skel, m)
+    rig = Rig.from_skeleton(skel)
+    write_bvh(tmp_path / "a.bvh", skel, t, q, fps=120)
+    bad = tmp_path / "bad.bvh"
+    bad.write_text((tmp_path / "a.bvh").read_text().replace("Zrotation Xrotation Yrotation",
+                                                            "Xrotation Yrotation Zrotation"))
+    b = read_bvh(bad)
+    ours = forward_kinematics(rig, t, q)[0]
+    assert np.abs(b.positions()[:, bone_end_columns(rig, b)] - ours).max() > 0.5
+
+
+def test_cli_export_bvh(tmp_path):
+    root = data_path("walker_fwd3")
+    clip = tmp_path / "c.h5"
+    convert(root / "walker.ASF", root / "walk_fwd_curve1.AMC", clip)
+    assert main(["export", str(clip), "-o", str(tmp_path / "c.bvh")]) == 0      # by extension
+    b = read_bvh(tmp_path / "c.bvh")
+    assert b.motion.shape[0] == 4960
+    assert abs(b.frame_time - 1 / 120) < 1e-8
+    from mgpipe.store import read_clip
+
+    c = read_clip(clip)
+    rig = Rig.from_skeleton(c.skeleton)
+    err = np.abs(b.positions()[:, bone_end_columns(rig, b)] - c.positions).max()
+    assert err < 1e-3, err
