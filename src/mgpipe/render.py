@@ -375,7 +375,7 @@ def graph_layout(seg: Segments) -> np.ndarray:
 
 
 def graph_figsize(n_clips: int) -> tuple[float, float]:
-    return (12.0, float(np.clip(2.2 + 1.1 * n_clips, 5.0, 16.0)))
+    return (12.0, float(np.clip(3.0 + 0.55 * n_clips, 5.5, 12.0)))
 
 
 def plot_graph(inp: RenderInputs, out: str | os.PathLike) -> Path:
@@ -445,7 +445,7 @@ def plot_graph(inp: RenderInputs, out: str | os.PathLike) -> Path:
         Line2D([], [], color="none", marker="X", mfc="#bbbbbb", mec="#444444", ms=8,
                label=f"removed: not in largest SCC ({inp.removed.size})"),
     ]
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=8, frameon=False)
+    fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
     s = inp.graph_summary
     frac = s.get("scc_fraction")
     frac_txt = f", largest SCC {float(frac):.1%} of nodes" if frac is not None else ""
@@ -472,6 +472,8 @@ def plot_trajectory(inp: RenderInputs, out: str | os.PathLike) -> Path:
     ax.annotate("end", (x[-1], z[-1]), xytext=(8, -14), textcoords="offset points", weight="bold")
     used = np.unique(cidx[cidx >= 0])
     handles = [Line2D([], [], color=colors[k], lw=3, label=inp.seg.clip_names[k]) for k in used[:12]]
+    if used.size > 12:
+        handles.append(Line2D([], [], color="none", label=f"… {used.size - 12} more clips"))
     h2, _ = ax.get_legend_handles_labels()
     ax.legend(handles=handles + h2, fontsize=8, loc="best", framealpha=0.85)
     _top_axes(ax)
