@@ -72,11 +72,12 @@ def _coerce(value, schema):
     """Give ``value`` the schema's types where it is a string that spells one (``--config``)."""
     for key in ("oneOf", "anyOf"):
         if key in schema:
+            # the branch it fits, else the one it misses least (so the error names the real miss)
+            tries = []
             for sub in schema[key]:
                 v = _coerce(copy.deepcopy(value), sub)
-                if jsonschema.Draft202012Validator(sub).is_valid(v):
-                    return v
-            return value
+                tries.append((len(list(jsonschema.Draft202012Validator(sub).iter_errors(v))), v))
+            return min(tries, key=lambda t: t[0])[1]
     types = schema.get("type", [])
     types = [types] if isinstance(types, str) else list(types)
     if isinstance(value, str):
@@ -111,10 +112,35 @@ def check_config(config, schema_path):
     errors = list(jsonschema.Draft202012Validator(schema).iter_errors(config))
     if errors:
         err = jsonschema.exceptions.best_match(errors)
-        # oneOf failures: report the branch that got furthest, which names the real problem
-        while err.context:
-            err = jsonschema.exceptions.best_match(err.context)
-        raise WorkflowError(f"Invalid config (config.yaml or --config): {_where(err)}: {err.message}")
+        if err.validator == "oneOf" and not isinstance(err.instance, (dict, list)):
+            msg = f"{err.instance!r} is none of: " + "; ".join(_describe(s) for s in err.validator_value)
+        else:
+            # a dict that fits no branch: report the branch that got furthest (the real problem)
+            while err.context:
+                err = jsonschema.exceptions.best_match(err.context)
+            msg = err.message
+            if err.validator == "type" and isinstance(err.instance, str) and \
+                    set(_types(err.validator_value)) & {"object", "array"}:
+                msg += " (a --config value must be YAML, quoted for the shell: segment='{length: 60}')"
+        raise WorkflowError(f"Invalid config (config.yaml or --config): {_where(err)}: {msg}")
+
+
+def _types(t):
+    return [t] if isinstance(t, str) else list(t)
+
+
+def _describe(schema):
+    """A schema branch in words, for 'X is none of: ...'."""
+    if "const" in schema:
+        return repr(schema["const"])
+    if "enum" in schema:
+        return "one of " + ", ".join(map(repr, schema["enum"]))
+    words = " or ".join(_types(schema.get("type", "any value")))
+    for key, sign in (("minimum", ">="), ("exclusiveMinimum", ">"), ("maximum", "<="),
+                      ("exclusiveMaximum", "<")):
+        if key in schema:
+            words += f" {sign} {schema[key]}"
+    return words
 
 
 # --------------------------------------------------------------------------------------------

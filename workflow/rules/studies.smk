@@ -77,6 +77,8 @@ use rule metrics as study_metrics with:
         sources=lambda w: source_amcs(study_dataset(w)),
     output:
         f"{MOTION_DIR}/metrics.json",
+    params:
+        args=lambda w: opts(fps=DATASETS[study_dataset(w)].fps),
     log:
         f"{STUDY_LOG}/metrics.log",
     benchmark:
@@ -92,7 +94,6 @@ def study_inputs(name):
         points = study_points(w)
         return {
             "metrics": [f"results/studies/{w.study}/{p}/metrics.json" for p in points],
-            "paths": [f"results/studies/{w.study}/{p}/path.tsv" for p in points],
             "graphs": [f"results/studies/{w.study}/{p.rsplit('/', 1)[0]}/graph.json" for p in points],
         }[name]
     return inputs
@@ -105,7 +106,6 @@ rule study_summary:
     """One row per grid point: graph size and connectivity, transition rate, smoothness, diversity."""
     input:
         metrics=study_inputs("metrics"),
-        paths=study_inputs("paths"),
         graphs=study_inputs("graphs"),
     output:
         table=report(f"{STUDY}/summary.tsv", caption="../report/study_table.rst",
@@ -116,7 +116,6 @@ rule study_summary:
         points=lambda w: STUDIES[w.study][1].dataframe.to_dict("records"),
         varied=lambda w: [STUDY_PARAMS[p] for p in config["studies"][w.study]["grid"]],
         dataset=lambda w: STUDIES[w.study][0],
-        fps=lambda w: DATASETS[STUDIES[w.study][0]].fps,
     log:
         "logs/studies/{study}/summary.log",
     benchmark:

@@ -31,13 +31,15 @@ rule metrics:
     output:
         report("results/{ds}/metrics.json", caption="../report/metrics.rst",
                category="{ds}", subcategory="synthesis"),
+    params:
+        args=lambda w: opts(fps=DATASETS[w.ds].fps),
     log:
         "logs/{ds}/metrics.log",
     benchmark:
         "logs/{ds}/metrics.benchmark.tsv"
     shell:
         "mgpipe metrics {input.amc:q} --asf {input.asf:q} --sources {input.sources:q} --path {input.path:q}"
-        " --json {output:q}" + LOGGED
+        " --json {output:q} {params.args}" + LOGGED
 
 
 # Rendering needs `mgpipe render` (src/mgpipe/commands/render.py); without it `all` skips it.

@@ -1,0 +1,319 @@
+"""The Snakemake workflow: targets, caching (what a change reruns), bad input, studies, report, cluster.
+
+Runs the real workflow on two short CMU clips (128 frames each, subject 09) taken from
+../shared/data/cmu_multi_subject used as a local CMU mirror, so the fetch rule runs too and
+nothing reaches the network. Most checks are dry runs (``-n``) against one full build.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from conftest import REPO, data_path
+
+SNAKEFILE = REPO / "Snakefile"
+RENDER = importlib.util.find_spec("mgpipe.commands.render") is not None
+AFTER_SYNTHESIS = {"synthesize", "metrics", "all"} | ({"render"} if RENDER else set())
+
+
+def _env() -> dict[str, str]:
+    """This interpreter's bin first on PATH: rules call `mgpipe`, installed beside it."""
+    env = dict(os.environ)
+    env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
+    env.setdefault("MPLBACKEND", "Agg")
+    return env
+
+
+def snakemake(workdir: Path, *args: str, check: bool = True, timeout: float = 300) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(workdir), "-c2", *args]
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=_env(), timeout=timeout)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"snakemake {' '.join(args)} failed ({proc.returncode}):\n{proc.stderr[-4000:]}")
+    return proc
+
+
+def planned(workdir: Path, *args: str) -> dict[str, int]:
+    """Rule → job count of a dry run (empty when there is nothing to do)."""
+    proc = snakemake(workdir, "-n", *args)
+    out = proc.stdout + proc.stderr
+    if "Nothing to be done" in out:
+        return {}
+    table = out.split("Job stats:", 1)[1]
+    jobs = {}
+    for line in table.splitlines()[3:]:
+        parts = line.split()
+        if len(parts) != 2 or parts[0] == "total":
+            break
+        jobs[parts[0]] = int(parts[1])
+    return jobs
+
+
+def write_config(workdir: Path, cfg: dict) -> None:
+    workdir.mkdir(parents=True, exist_ok=True)
+    (workdir / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+
+
+def tiny_config(mirror: Path, **over) -> dict:
+    cfg = {
+        "datasets": {"tiny": {"cmu": {"subject": 9, "trials": [3, 8]}}},
+        "cmu_mirror": str(mirror),
+        "segment": {"length": 30, "blend": 10},
+        "synthesis": {"frames": 600, "seed": 0},
+        "studies": {"blend": {"dataset": "tiny", "grid": {"segment.blend": [5, 10], "synthesis.seed": [0, 1]}}},
+    }
+    cfg.update(over)
+    return cfg
+
+
+@pytest.fixture(scope="module")
+def mirror() -> Path:
+    return data_path("cmu_multi_subject")
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory, mirror: Path) -> Path:
+    """A workdir where `snakemake -c2 all` has run once on the tiny dataset."""
+    wd = tmp_path_factory.mktemp("wf")
+    write_config(wd, tiny_config(mirror))
+    snakemake(wd, "all")
+    return wd
+
+
+# --------------------------------------------------------------------------------------------
+# targets
+
+
+def test_all_builds_every_stage_output(built: Path) -> None:
+    r = built / "results"
+    for rel in ["tiny.amc", "tiny/path.tsv", "tiny/clips/09_03.h5", "tiny/clips/09_08.h5", "tiny/segments.h5",
+                "tiny/distances.h5", "tiny/graph.graphml", "tiny/graph.json", "tiny/metrics.json"]:
+        assert (r / rel).stat().st_size > 0, rel
+    if RENDER:
+        assert (r / "tiny" / "tiny.gif").exists()
+        assert len(list((r / "tiny" / "plots").glob("*.png"))) >= 1
+    # fetched from the mirror, recorded, and the clip HDF5 carries the AMC's sha256
+    manifest = (built / "resources/cmu/09/SHA256SUMS").read_text()
+    import h5py
+
+    with h5py.File(r / "tiny/clips/09_03.h5") as h5:
+        assert f"{h5.attrs['source_sha256']}  09_03.amc" in manifest
+    # every job left a log and a benchmark
+    assert (built / "logs/tiny/segment.log").exists()
+    assert (built / "logs/tiny/segment.benchmark.tsv").exists()
+    header = (r / "tiny/path.tsv").read_text().splitlines()[0].split("\t")
+    assert header == ["step", "node", "clip", "source_start", "source_stop", "output_start", "output_stop",
+                      "transition"]
+
+
+def test_nothing_changed_runs_nothing(built: Path) -> None:
+    assert planned(built, "all") == {}
+
+
+# --------------------------------------------------------------------------------------------
+# caching: a change reruns exactly what depends on it
+
+
+def test_seed_reruns_only_synthesis_onwards(built: Path) -> None:
+    assert set(planned(built, "all", "--config", "synthesis={seed: 5}")) == AFTER_SYNTHESIS
+
+
+def test_frames_given_as_string_is_coerced_and_reruns_synthesis(built: Path) -> None:
+    # --config values arrive as YAML strings; 600 (the built value) as a string must not rerun
+    assert planned(built, "all", "--config", "synthesis={frames: 600}") == {}
+    assert set(planned(built, "all", "--config", "synthesis={frames: 700}")) == AFTER_SYNTHESIS
+
+
+def test_threshold_reruns_graph_onwards_not_distances(built: Path) -> None:
+    jobs = planned(built, "all", "--config", "graph={threshold: 5.5}")
+    assert set(jobs) == {"graph"} | AFTER_SYNTHESIS
+
+
+def test_segment_length_reruns_segmentation_onwards_not_convert(built: Path) -> None:
+    jobs = planned(built, "all", "--config", "segment={length: 40}")
+    assert set(jobs) == {"segment", "distances", "graph"} | AFTER_SYNTHESIS
+
+
+def test_adding_a_clip_converts_only_that_clip(built: Path) -> None:
+    jobs = planned(built, "all", "--config", "datasets={tiny: {cmu: {subject: 9, trials: [3, 8, 2]}}}")
+    assert jobs.get("fetch_amc") == 1 and jobs.get("convert") == 1
+    assert "fetch_asf" not in jobs
+    assert set(jobs) == {"fetch_amc", "convert", "segment", "distances", "graph"} | AFTER_SYNTHESIS
+
+
+def test_a_real_rerun_after_a_seed_change_keeps_upstream_files(built: Path, tmp_path: Path) -> None:
+    before = {p: p.stat().st_mtime_ns for p in (built / "results/tiny").glob("*.h5")}
+    amc = (built / "results/tiny.amc").read_bytes()
+    snakemake(built, "results/tiny.amc", "--config", "synthesis={seed: 7}")
+    assert {p: p.stat().st_mtime_ns for p in before} == before
+    assert (built / "results/tiny.amc").read_bytes() != amc
+    snakemake(built, "results/tiny.amc", "--config", "synthesis={seed: 0}")
+    assert (built / "results/tiny.amc").read_bytes() == amc  # same seed ⇒ same bytes
+
+
+# --------------------------------------------------------------------------------------------
+# bad input: one clear message before any job runs
+
+
+def _fails_at_parse(wd: Path, *args: str) -> str:
+    proc = snakemake(wd, "all", *args, check=False)
+    assert proc.returncode != 0
+    assert not (wd / "results").exists() and not (wd / "resources").exists()
+    return proc.stdout + proc.stderr
+
+
+def test_schema_violation_names_the_key(tmp_path: Path, mirror: Path) -> None:
+    write_config(tmp_path, tiny_config(mirror))
+    out = _fails_at_parse(tmp_path, "--config", "segment={length: abc}")
+    assert "segment.length: 'abc' is not of type 'integer'" in out
+    out = _fails_at_parse(tmp_path, "--config", "graph={threshold: high}")
+    assert "graph.threshold: 'high' is none of: number > 0; 'auto'" in out
+    out = _fails_at_parse(tmp_path, "--config", "segment={length: 8}")  # Nb=10 > L=8
+    assert "segment.blend (Nb=10) must not exceed segment.length (L=8)" in out
+
+
+def test_dataset_with_no_files(tmp_path: Path) -> None:
+    asf = data_path("walker_fwd3", "walker.ASF")
+    write_config(tmp_path, {"datasets": {"empty": {"asf": str(asf), "amc": [str(tmp_path / "none/*.amc")]}}})
+    out = _fails_at_parse(tmp_path)
+    assert "dataset 'empty': no files:" in out and "matches no file" in out
+
+
+def test_missing_asf(tmp_path: Path) -> None:
+    amc = data_path("walker_fwd3", "walk_fwd_curve1.AMC")
+    write_config(tmp_path, {"datasets": {"w": {"asf": str(tmp_path / "walker.asf"), "amc": [str(amc)]}}})
+    assert "dataset 'w': missing .asf:" in _fails_at_parse(tmp_path)
+
+
+def test_mixed_skeletons(tmp_path: Path, mirror: Path) -> None:
+    write_config(tmp_path, {"datasets": {"mix": {"asf": str(mirror / "01/01.asf"),
+                                                 "amc": [str(mirror / "01/*.amc"), str(mirror / "02/02_01.amc")]}}})
+    out = _fails_at_parse(tmp_path)
+    assert "dataset 'mix': mixed skeletons:" in out and "02_01.amc" in out
+
+
+def test_datasets_dir_folder_with_two_skeletons(tmp_path: Path, mirror: Path) -> None:
+    sub = tmp_path / "sets" / "two"
+    sub.mkdir(parents=True)
+    for name in ("01.asf", "01_01.amc"):
+        (sub / name).symlink_to(mirror / "01" / name)
+    (sub / "other.ASF").symlink_to(mirror / "02" / "02.asf")
+    write_config(tmp_path / "wd", {"datasets": {}})
+    out = _fails_at_parse(tmp_path / "wd", "--config", f"datasets_dir={tmp_path / 'sets'}")
+    assert "dataset 'two': mixed skeletons:" in out and "2 .asf files" in out
+
+
+def test_extension_case_is_ignored(tmp_path: Path) -> None:
+    folder = data_path("walker_fwd3")
+    write_config(tmp_path, {"datasets": {"w": {"asf": str(folder / "walker.asf"), "amc": [str(folder / "*.amc")]}}})
+    proc = snakemake(tmp_path, "-n", "results/w/segments.h5")
+    assert "walker.ASF" in proc.stdout and "walk_fwd_curve2.AMC" in proc.stdout
+    assert planned(tmp_path, "results/w/segments.h5") == {"convert": 3, "segment": 1}
+
+
+def test_failed_job_leaves_no_output_and_says_why(tmp_path: Path, mirror: Path) -> None:
+    lines = (mirror / "09/09_03.amc").read_text().splitlines()
+    (tmp_path / "src").mkdir()
+    (tmp_path / "src/good.amc").write_text("\n".join(lines) + "\n")
+    lines[40] = "lfemur not-a-number 1 2"
+    (tmp_path / "src/bad.amc").write_text("\n".join(lines) + "\n")
+    write_config(tmp_path / "wd", {"datasets": {"d": {"asf": str(mirror / "09/09.asf"),
+                                                      "amc": [str(tmp_path / "src/*.amc")]}}})
+    proc = snakemake(tmp_path / "wd", "--keep-going", "results/d/segments.h5", check=False)
+    assert proc.returncode != 0
+    assert (tmp_path / "wd/results/d/clips/good.h5").exists()
+    assert not (tmp_path / "wd/results/d/clips/bad.h5").exists()
+    assert not list((tmp_path / "wd/results/d/clips").glob(".*.tmp"))
+    assert "ERROR " in proc.stderr and "bad.amc:41" in proc.stderr  # the stage's own line, shown
+
+
+def test_interrupted_run_completes_on_rerun(tmp_path: Path, mirror: Path) -> None:
+    write_config(tmp_path, tiny_config(mirror))
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(tmp_path), "-c1", "results/tiny.amc"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env())
+    deadline = time.monotonic() + 120
+    while not list((tmp_path / "results/tiny/clips").glob("*.h5")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)  # Ctrl-C in the middle of the run
+    proc.wait(timeout=60)
+    assert not (tmp_path / "results/tiny.amc").exists()
+    snakemake(tmp_path, "results/tiny.amc")
+    assert (tmp_path / "results/tiny.amc").stat().st_size > 0
+    assert planned(tmp_path, "results/tiny.amc") == {}
+
+
+# --------------------------------------------------------------------------------------------
+# batch, studies, report, cluster
+
+
+def test_datasets_dir_makes_one_dataset_per_subfolder(tmp_path: Path, mirror: Path) -> None:
+    sets = tmp_path / "sets"
+    for subject, files in {"09": ["09.asf", "09_03.amc", "09_08.amc"], "07": ["07-walk.asf", "07_05-walk.amc"]}.items():
+        (sets / subject).mkdir(parents=True)
+        for f in files:
+            (sets / subject / f).symlink_to(mirror / subject / f)
+    (sets / "notes").mkdir()  # neither .asf nor .amc: not a dataset
+    write_config(tmp_path / "wd", tiny_config(mirror))
+    jobs = planned(tmp_path / "wd", "all", "--config", f"datasets_dir={sets}")
+    # the folder's datasets replace the configured ones as `all`: 2 datasets, 3 clips, no fetch
+    assert jobs["convert"] == 3 and jobs["segment"] == 2 and jobs["synthesize"] == 2
+    assert "fetch_amc" not in jobs
+
+
+def test_study_runs_every_point_and_shares_upstream_stages(built: Path) -> None:
+    snakemake(built, "results/studies/blend/summary.tsv")
+    study = built / "results/studies/blend"
+    rows = (study / "summary.tsv").read_text().splitlines()
+    header = rows[0].split("\t")
+    for col in ["segment_blend", "synthesis_seed", "nodes", "transitions", "scc_fraction", "transitions_per_min",
+                "accel_max", "accel_p999", "skating", "clips_visited", "nodes_visited"]:
+        assert col in header
+    assert len(rows) == 1 + 4
+    assert sorted(r.split("\t")[header.index("segment_blend")] for r in rows[1:]) == ["10", "10", "5", "5"]
+    assert (study / "summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # two blend values → two segmentations; the seed varies below them and shares them
+    assert len(list(study.rglob("segments.h5"))) == 2 and len(list(study.rglob("graph.graphml"))) == 2
+    assert len(list(study.rglob("motion.amc"))) == 4
+    # a new seed in the grid adds only synthesis and metrics per blend value, plus the summary
+    jobs = planned(built, "results/studies/blend/summary.tsv", "--config",
+                   "studies={blend: {dataset: tiny, grid: {segment.blend: [5, 10], synthesis.seed: [0, 1, 2]}}}")
+    assert jobs == {"study_synthesize": 2, "study_metrics": 2, "study_summary": 1}
+
+
+def test_report_is_self_contained_with_parameters(built: Path) -> None:
+    snakemake(built, "--report", "results/report.html")
+    html = (built / "results/report.html").read_text(errors="replace")
+    assert "graph.json" in html and "metrics.json" in html
+    assert "Nb = 10" in html or "Nb = 10 frames" in html  # the run's parameters, from the config
+    assert not re.search(r'src="(?!data:)[^"]+\.(png|gif)"', html)  # embedded, not linked
+
+
+def test_cluster_generic_runs_each_job_as_its_own_process(tmp_path: Path, mirror: Path) -> None:
+    """Every non-local job goes through the submit script; only files pass between jobs."""
+    wd = tmp_path / "wd"
+    write_config(wd, tiny_config(mirror))
+    submitted = tmp_path / "submitted.txt"
+    submit = tmp_path / "submit.sh"
+    submit.write_text(f"""#!/usr/bin/env bash
+# a stand-in for sbatch: run the job script in its own background process, print a job id
+jobscript="${{@: -1}}"
+echo "$jobscript" >> {submitted}
+nohup bash "$jobscript" > "$jobscript.out" 2>&1 &
+echo $!
+""")
+    submit.chmod(0o755)
+    snakemake(wd, "--executor", "cluster-generic", "--cluster-generic-submit-cmd", str(submit),
+              "--jobs", "2", "--latency-wait", "10", "results/tiny/graph.json")
+    lines = submitted.read_text().splitlines()
+    assert len(lines) == 5  # convert ×2, segment, distances, graph; fetches run on the submitting host
+    assert (wd / "results/tiny/graph.json").exists()
+    assert planned(wd, "results/tiny/graph.json") == {}
