@@ -385,3 +385,23 @@ def test_mp4_beside_gif_when_ffmpeg_exists(fab, tmp_path):
         out = subprocess.run([probe, "-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries",
                               "stream=nb_read_frames", "-of", "csv=p=0", str(mp4)], capture_output=True, text=True)
         assert out.stdout.strip() == "60"
+
+
+def test_walk_without_transitions_renders(fab, tmp_path):
+    """A walk along natural edges only (no seams to mark) still gives every output."""
+    import dataclasses
+
+    inp = render.load_inputs(fab["segments"], fab["distances"], fab["graph"], fab["amc"], fab["path"], "t")
+    seg = inp.seg
+    nodes = np.flatnonzero(seg.seg_clip == 1)[1:]
+    lengths = seg.seg_stop[nodes] - seg.seg_start[nodes]
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    path = render.PathTable(node=nodes, clip=[seg.clip_names[1]] * nodes.size, output_start=starts,
+                            output_stop=starts + lengths, transition=np.zeros(nodes.size, dtype=bool))
+    rows = slice(int(seg.seg_row_start[nodes[0]]), int(seg.seg_row_stop[nodes[-1]]))
+    plain = dataclasses.replace(inp, path=path, positions=seg.positions[rows])
+    times = render.render_all(plain, tmp_path / "plots", tmp_path / "a.gif", seconds=2.0)
+    assert set(times) == set(render.FIGURES) | {"animation"}
+    for name in render.FIGURES:
+        _not_blank(Image.open(tmp_path / "plots" / f"{name}.png"))
+    assert Image.open(tmp_path / "a.gif").n_frames == 60
