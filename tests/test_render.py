@@ -405,3 +405,24 @@ def test_walk_without_transitions_renders(fab, tmp_path):
     for name in render.FIGURES:
         _not_blank(Image.open(tmp_path / "plots" / f"{name}.png"))
     assert Image.open(tmp_path / "a.gif").n_frames == 60
+
+
+def test_mp4_frames_are_piped_to_ffmpeg(fab, tmp_path, monkeypatch):
+    """Our side of the ffmpeg protocol, with a stand-in ffmpeg that records its input."""
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    fake = bindir / "ffmpeg"
+    fake.write_text("#!/bin/sh\nfor a; do last=$a; done\necho \"$@\" > \"$0.args\"\nwc -c > \"$last\"\n")
+    fake.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{bindir}:{__import__('os').environ['PATH']}")
+    assert main(["render", "--segments", str(fab["segments"]), "--distances", str(fab["distances"]),
+                 "--graph", str(fab["graph"]), "--amc", str(fab["amc"]), "--path", str(fab["path"]),
+                 "--dataset", "x", "--plots-dir", str(tmp_path / "plots"), "--gif", str(tmp_path / "w.gif"),
+                 "--seconds", "1"]) == 0
+    mp4 = tmp_path / "w.mp4"
+    w, h = render.GIF_SIZE
+    assert int(mp4.read_text().strip()) == w * h * 3 * 30
+    assert not list(tmp_path.glob(".w.mp4.*"))            # written through a temp name, then renamed
+    args = (bindir / "ffmpeg.args").read_text().split()
+    assert args[args.index("-s") + 1] == f"{w}x{h}" and args[args.index("-r") + 1] == "30"
+    assert args[args.index("-pix_fmt") + 1] == "rgb24" and "libx264" in args

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 
 
@@ -40,6 +41,8 @@ def _run(args: argparse.Namespace) -> int:
     mp4 = None
     if args.gif and not args.no_mp4:
         mp4 = args.mp4 or (str(Path(args.gif).with_suffix(".mp4")) if shutil.which("ffmpeg") else None)
+        if args.mp4 and not shutil.which("ffmpeg"):
+            print(f"WARNING no ffmpeg on PATH: {args.mp4} is not written", file=sys.stderr)
     inp = load_inputs(args.segments, args.distances, args.graph, args.amc, args.path, args.dataset)
     times = render_all(inp, args.plots_dir, args.gif, fps_out=args.fps_out, seconds=args.seconds, mp4=mp4)
     print("rendered " + ", ".join(f"{k} {v:.2f} s" for k, v in times.items())
