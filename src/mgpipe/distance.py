@@ -22,6 +22,7 @@ the block size, not N². ``write_distances`` streams the blocks straight into th
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -187,14 +188,18 @@ class _Plan:
             p = seg.positions * seg.meters_per_unit
             pl = p[last].reshape(self.n, -1, 3)              # (N, P, 3), P = Nb·J points
             pr = p[first].reshape(self.n, -1, 3)
-            self.left_feat, self.left_const = self._cloud(pl, pw)
-            right_feat, self.right_const = self._cloud(pr, pw)
-            self.right_feat = [np.ascontiguousarray(f.T) for f in right_feat]
-            self.pw = pw
+            (lx, lz, ly), self.left_const = self._cloud(pl, pw)
+            (rx, rz, ry), self.right_const = self._cloud(pr, pw)
+            # One GEMM gives both Σw(a·b) and Σw(a×b): [x z]·[[x z]; [z −x]]ᵀ, another the heights.
+            self.left_xz = np.ascontiguousarray(np.concatenate([lx, lz], axis=1))
+            self.left_y = ly
+            self.right_xz = np.ascontiguousarray(np.concatenate(
+                [np.concatenate([rx, rz], axis=1), np.concatenate([rz, -rx], axis=1)]).T)
+            self.right_y = np.ascontiguousarray(ry.T)
             self.units = UNITS[metric]
 
     @staticmethod
-    def _cloud(p: np.ndarray, w: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
+    def _cloud(p: np.ndarray, w: np.ndarray) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
         """Centred ground coordinates (weights folded in) and Σw|p−p̄_xz|² per segment."""
         xbar = p[:, :, 0] @ w
         zbar = p[:, :, 2] @ w
@@ -203,7 +208,7 @@ class _Plan:
         y = p[:, :, 1]
         sw = np.sqrt(w)
         const = (x * x + z * z + y * y) @ w
-        return [x * sw, z * sw, y * sw], const
+        return (x * sw, z * sw, y * sw), const
 
     def block(self, a: int, b: int) -> tuple[np.ndarray, np.ndarray | None]:
         """Rows [a, b) of the (normalised, raw) matrices."""
@@ -220,22 +225,28 @@ class _Plan:
                 acc += tmp
             acc *= 360.0 / np.pi                      # 2·arccos, in degrees
             return acc * self.scale, acc
-        lx, lz, ly = (f[a:b] for f in self.left_feat)
-        rx, rz, ry = self.right_feat
         # Σw(a·b) and Σw(a×b) of the centred ground coordinates: the optimal rotation about Y
         # leaves Σw|a|² + Σw|b|² − 2·sqrt(Sc² + Ss²) in the plane (Kovar et al. 2002, closed form).
-        sc = lx @ rx
-        sc += lz @ rz
-        ss = lx @ rz
-        ss -= lz @ rx
-        np.hypot(sc, ss, out=sc)
-        d = ly @ ry
-        d += sc
+        n = self.n
+        scs = self.left_xz[a:b] @ self.right_xz          # (rows, 2N): [Sc | Ss]
+        d = np.hypot(scs[:, :n], scs[:, n:])
+        d += self.left_y[a:b] @ self.right_y
         d *= -2.0
         d += self.left_const[a:b, None]
         d += self.right_const[None, :]
         np.maximum(d, 0.0, out=d)                     # rounding can dip below zero at d ≈ 0
         return d, None
+
+
+def _blas_one_thread():
+    """Keep BLAS to one thread while our own threads split the rows: with both, the cores are
+    oversubscribed (measured 2–6× slower on a 2-core machine). Needs threadpoolctl; without it
+    BLAS keeps its default threads and results are the same, only slower."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return contextlib.nullcontext()
+    return threadpool_limits(1, user_api="blas")
 
 
 def _iter_blocks(plan: _Plan, rows: int | None, progress: bool | None
@@ -252,7 +263,7 @@ def _iter_blocks(plan: _Plan, rows: int | None, progress: bool | None
         bar = tqdm(total=n, unit="row", desc=f"distances ({plan.metric})", file=sys.stderr)
     # numpy releases the GIL in matmul and ufuncs: two threads use both cores of a laptop.
     workers = min(os.cpu_count() or 1, 4, len(spans))
-    with ThreadPoolExecutor(max_workers=max(workers, 1)) as ex:
+    with _blas_one_thread(), ThreadPoolExecutor(max_workers=max(workers, 1)) as ex:
         # keep at most 2·workers blocks in flight, so memory stays bounded
         queue: list = []
         for s in spans + [None] * (2 * workers):
