@@ -442,3 +442,46 @@ def test_one_minute_visits_all_three_clips(walker, seed):
     rows = synthesis.path_rows(s.walk, walker["seg"])
     assert len({r[2] for r in rows}) == 3
     assert len({r[1] for r in rows}) > 100
+
+
+# ---- fast text output ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("decimals", [0, 2, 3, 6, 9])
+def test_fixed_point_text_matches_printf(decimals):
+    """Same text as '%.{d}f' with trailing zeros dropped, except possibly at exact ties (and
+    where |x|·10^d exceeds float precision, ~1e15, which the AMC/BVH writers never approach)."""
+    from mgpipe.textformat import format_table
+
+    rng = np.random.default_rng(decimals)
+    v = rng.normal(size=(400, 7)) * 10.0 ** rng.integers(-8, min(7, 13 - decimals), size=(400, 7))
+    v[0] = [0.0, -0.0, 1e-12, -1e-12, 1e3, -123.75, 7]
+    text = format_table(v, decimals).decode()
+    assert text.count("\n") == 400 and not text.startswith(" ")
+
+    def ref(x: float) -> str:
+        t = "%.*f" % (decimals, x)
+        t = t.rstrip("0").rstrip(".") if "." in t else t
+        return "0" if t in ("-0", "") else t
+
+    got = text.split()
+    want = [ref(x) for x in v.ravel()]
+    same = np.array([a == b for a, b in zip(got, want)])
+    assert same.mean() > 0.999, [(a, b) for a, b, s in zip(got, want, same) if not s][:5]
+    np.testing.assert_allclose(np.array(got, float), v.ravel(), atol=0.5 * 10.0 ** -decimals * (1 + 1e-9))
+
+
+def test_fast_amc_writer_reads_back_like_write_amc(tmp_path):
+    from mgpipe.acclaim import write_amc
+
+    skel = parse_asf(FIXTURES / "tiny.asf")
+    m = tiny_walk(skel, 50, 0.3, 0.2)
+    m.channels[3] = -m.channels[3]
+    synthesis.write_amc_fixed(tmp_path / "fast.amc", m)
+    write_amc(tmp_path / "ref.amc", m)
+    a, b = parse_amc(tmp_path / "fast.amc", skel), parse_amc(tmp_path / "ref.amc", skel)
+    assert a.bone_order == b.bone_order and a.channel_bones == b.channel_bones
+    assert np.array_equal(a.frame_numbers, b.frame_numbers)
+    np.testing.assert_allclose(a.channels, b.channels, atol=5e-7)
+    lines = (tmp_path / "fast.amc").read_text().splitlines()
+    assert lines[:3] == ["# synthetic", ":FULLY-SPECIFIED", ":DEGREES"] and lines[3] == "1"
+    assert lines[4].startswith("root ") and "  " not in lines[4]

@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 
 def blend_weights(nb: int) -> np.ndarray:
@@ -42,11 +41,25 @@ def rot_y(theta: np.ndarray | float) -> np.ndarray:
     return out
 
 
+def quat_matrix(q: np.ndarray) -> np.ndarray:
+    """``xyzw`` unit quaternions (…,4) → rotation matrices (…,3,3); plain numpy, no object setup."""
+    x, y, z, w = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    return np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
+                     2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
+                     2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+                    axis=-1).reshape(x.shape + (3, 3))
+
+
 def root_global(root_local: np.ndarray, c_root: np.ndarray) -> np.ndarray:
     """Root local quaternions (…,4) → global rotation matrices ``C · M · Cᵀ`` (…,3,3)."""
-    shape = root_local.shape[:-1]
-    m = Rotation.from_quat(root_local.reshape(-1, 4)).as_matrix().reshape(shape + (3, 3))
-    return c_root @ m @ c_root.T
+    return c_root @ quat_matrix(root_local) @ c_root.T
+
+
+def yaw_in_root_frame(angle: float, c_root: np.ndarray) -> np.ndarray:
+    """Quaternion of ``Cᵀ · R_y(angle) · C``: the same turn about the world's Y axis seen in the
+    root's axis frame, i.e. about ``Cᵀ ŷ`` (so ``G' = R_y G`` ⇔ ``M' = q ⊗ M``)."""
+    axis = c_root.T @ np.array([0.0, 1.0, 0.0])
+    return np.append(np.sin(angle / 2) * axis, np.cos(angle / 2))
 
 
 def facing_angle(g_root: np.ndarray) -> np.ndarray:
@@ -116,8 +129,7 @@ class GroundTransform:
         t[:, 1] = root_translation[:, 1]
         t[:, 2] = -s * x + c * z + self.target[1]
         # G' = R_y G  ⇔  M' = (Cᵀ R_y C) M for the root's local rotation.
-        q = Rotation.from_matrix(c_root.T @ rot_y(self.angle) @ c_root).as_quat()
-        return t, quat_mul(q, root_local)
+        return t, quat_mul(yaw_in_root_frame(self.angle, c_root), root_local)
 
 
 def align(source_t0: np.ndarray, source_q0: np.ndarray, dest_t0: np.ndarray, dest_q0: np.ndarray,

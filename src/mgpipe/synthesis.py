@@ -15,14 +15,13 @@ from pathlib import Path
 
 import networkx as nx
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from . import __version__
 from .acclaim import Motion
 from .atomic import atomic_path, write_text
-from .blend import GroundTransform, align, blend, blend_weights
+from .blend import GroundTransform, align, blend, blend_weights, quat_mul
 from .errors import InputError
-from .kinematics import Rig, euler_matrices, pose_to_channels, quats_to_angles
+from .kinematics import Rig, pose_to_channels, quats_to_angles
 from .segments import Segments
 from .textformat import format_records
 
@@ -197,17 +196,25 @@ def _runs(walk: Walk) -> list[tuple[int, int]]:
     return list(zip(first.tolist(), last.tolist()))
 
 
+def _axis_quat(axis: str, angle: np.ndarray) -> np.ndarray:
+    q = np.zeros(angle.shape + (4,))
+    q[..., "xyz".index(axis)] = np.sin(angle / 2)
+    q[..., 3] = np.cos(angle / 2)
+    return q
+
+
 def project_to_dofs(local: np.ndarray, rot_dofs: list[str]) -> np.ndarray:
-    """Snap 1- and 2-dof joints onto rotations their AMC channels can express (in place, returned).
+    """Snap 2-dof joints onto rotations their AMC channels can express (in place, returned).
 
     A slerp between two rotations about x then z is in general not one (it gains a small twist
     about the missing axis); AMC cannot store that, so it is dropped here, before writing, and the
-    synthesised pose is exactly what the file holds. 0-dof joints stay the identity.
+    synthesised pose is exactly what the file holds. A slerp of two rotations about one axis stays
+    about that axis, and 0-dof joints stay the identity, so only 2-dof joints need it.
     """
     for j, seq in enumerate(rot_dofs):
-        if 0 < len(seq) < 3 and local.shape[0]:
-            ang = quats_to_angles(local[:, j], seq, degrees=False)
-            local[:, j] = Rotation.from_matrix(euler_matrices(seq, ang)).as_quat()
+        if len(seq) == 2 and local.shape[0]:
+            a = quats_to_angles(local[:, j], seq, degrees=False)
+            local[:, j] = quat_mul(_axis_quat(seq[1], a[:, 1]), _axis_quat(seq[0], a[:, 0]))
     return local
 
 
@@ -319,14 +326,13 @@ def format_amc_fixed(motion: Motion, decimals: int = AMC_DECIMALS) -> bytes:
     """AMC text like ``acclaim.format_amc`` but with vectorised fixed-point numbers (fast)."""
     head = [h for h in motion.header if h.startswith("#")]
     head += [":FULLY-SPECIFIED", ":RADIANS" if motion.angle_unit == "rad" else ":DEGREES"]
-    template: list[bytes | tuple[int, int]] = [(1, 0), b"\n"]
+    order: list[int] = []                        # channel columns, bone by bone in file order
+    template: list[bytes | tuple[int, int, int]] = [(1, 0, 1), b"\n"]
     for bone in motion.bone_order:
-        template.append(bone.encode("ascii"))
-        for k, b in enumerate(motion.channel_bones):
-            if b == bone:
-                template += [b" ", (0, k)]
-        template.append(b"\n")
-    body = format_records([(motion.channels, decimals),
+        cols = [k for k, b in enumerate(motion.channel_bones) if b == bone]
+        template += [bone.encode("ascii"), (0, len(order), len(order) + len(cols)), b"\n"]
+        order += cols
+    body = format_records([(motion.channels[:, order], decimals),
                            (np.asarray(motion.frame_numbers, dtype=float)[:, None], 0)], template)
     return ("\n".join(head) + "\n").encode("ascii") + body
 

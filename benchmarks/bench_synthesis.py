@@ -1,0 +1,121 @@
+"""Synthesis figures on walker_fwd3 (L=30, Nb=10, graph at its defaults).
+
+Run: python benchmarks/bench_synthesis.py [--frames 100000] [--seed 0]   (needs ../shared/data)
+
+(a) loading: segments.h5 + graph.graphml                                  [reported separately]
+(b) 100 000 output frames: walk + blend + AMC channels + write            [target < 3 s]
+(c) per-transition cost: align + transform + blend of one Nb window, in isolation, and the
+    assembly time per transition of the real walk
+(d) for scale: the same AMC written by ``acclaim.write_amc`` (``%.10g`` per number), and BVH.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mgpipe.acclaim import write_amc
+from mgpipe.blend import align, blend, blend_weights
+from mgpipe.bvh import write_bvh
+from mgpipe.distance import compute_distances
+from mgpipe.graph import build_graph, write_graph
+from mgpipe.kinematics import Rig
+from mgpipe.segments import read_segments, write_segments
+from mgpipe.store import convert
+from mgpipe.synthesis import assemble, load_graph, plan_walk, to_motion, write_amc_fixed
+
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+
+
+def timed(fn, repeat: int = 3):
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def prepare(tmp: Path) -> tuple[Path, Path]:
+    root = DATA / "walker_fwd3"
+    clips = []
+    for amc in sorted(root.glob("*.AMC")):
+        convert(root / "walker.ASF", amc, tmp / f"{amc.stem}.h5")
+        clips.append(tmp / f"{amc.stem}.h5")
+    seg = write_segments(tmp / "segments.h5", clips, 30, 10)
+    r = build_graph(compute_distances(seg).distances, seg, threshold="auto")
+    write_graph(tmp / "graph.graphml", r, seg, segments_fingerprint=seg.fingerprint)
+    return tmp / "segments.h5", tmp / "graph.graphml"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=100_000)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    if not (DATA / "walker_fwd3").exists():
+        print(f"skipped: {DATA / 'walker_fwd3'} not present", file=sys.stderr)
+        return 0
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        t0 = time.perf_counter()
+        seg_path, graph_path = prepare(tmp)
+        print(f"prepare (convert, segment, distances, graph): {time.perf_counter() - t0:.2f} s")
+
+        t_load, (seg, graph) = timed(lambda: (lambda s: (s, load_graph(graph_path, s)))(read_segments(seg_path)))
+        rig = Rig.from_skeleton(seg.skeleton())
+        n = args.frames
+        t_walk, walk = timed(lambda: plan_walk(graph, seg, n, args.seed))
+        t_asm, synth = timed(lambda: assemble(seg, walk, rig=rig))
+        t_ch, motion = timed(lambda: to_motion(seg, synth, rig))
+        out = tmp / "out.amc"
+        t_wr, _ = timed(lambda: write_amc_fixed(out, motion))
+        total = t_walk + t_asm + t_ch + t_wr
+        trans = int(walk.transition[walk.output_start < n].sum())
+        steps = int((walk.output_start < n).sum())
+        mb = out.stat().st_size / 1e6
+        print(f"(a) load segments + graph:     {t_load:6.3f} s  ({seg.n} segments, {graph.nodes.size} nodes)")
+        print(f"(b) {n} frames ({n / seg.fps / 60:.1f} min), {steps} segments, {trans} transitions")
+        print(f"    walk (plan)                {t_walk:6.3f} s")
+        print(f"    assemble (align + blend)   {t_asm:6.3f} s")
+        print(f"    pose → AMC channels        {t_ch:6.3f} s")
+        print(f"    format + write AMC         {t_wr:6.3f} s  ({mb:.1f} MB)")
+        print(f"    total walk+blend+write     {total:6.3f} s   [target < 3 s: {'ok' if total < 3 else 'MISSED'}]")
+        print(f"    throughput                 {n / total:,.0f} frames/s")
+
+        # (c) one transition's work alone: align, transform the incoming run head, blend Nb frames
+        nb = seg.blend
+        w = blend_weights(nb)
+        c = rig.axes[0]
+        a_rows = seg.seg_row_stop[:200] - nb
+        b_rows = seg.seg_row_start[1:201]
+        rt, lq = seg.root_translation, seg.local_rotations
+
+        def transitions() -> None:
+            for a, b in zip(a_rows.tolist(), b_rows.tolist()):
+                tf = align(rt[b], lq[b, 0], rt[a], lq[a, 0], c)
+                t, q0 = tf.apply(rt[b:b + nb], lq[b:b + nb, 0], c)
+                q = lq[b:b + nb].copy()
+                q[:, 0] = q0
+                blend(rt[a:a + nb], lq[a:a + nb], t, q, w)
+
+        t_one, _ = timed(transitions)
+        print(f"(c) one transition (align + transform + blend {nb}×{lq.shape[1]} joints): "
+              f"{t_one / a_rows.size * 1e6:.0f} µs;  assembly per transition of the walk: "
+              f"{t_asm / max(trans, 1) * 1e6:.0f} µs")
+
+        t_slow, _ = timed(lambda: write_amc(tmp / "slow.amc", motion), repeat=1)
+        t_bvh, _ = timed(lambda: write_bvh(tmp / "out.bvh", seg.skeleton(), synth.root_translation,
+                                           synth.local_rotations, fps=seg.fps), repeat=1)
+        print(f"(d) acclaim.write_amc (%.10g): {t_slow:6.3f} s  vs fixed-point writer {t_wr:.3f} s "
+              f"({t_slow / t_wr:.1f}×);  BVH write: {t_bvh:.3f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
