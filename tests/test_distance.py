@@ -326,3 +326,19 @@ def test_segments_cut_and_short_clips(tmp_path):
     assert seg.seg_start.tolist() == [0, 30, 60] and seg.seg_stop.tolist() == [30, 60, 95]
     assert seg.natural_next().tolist() == [1, 2, -1]
     assert read_segments(seg.path).fingerprint == seg.fingerprint
+
+
+def test_segments_fingerprint_covers_the_skeleton(tmp_path):
+    """The same AMC on another ASF moves differently: its segments must not pass for the same."""
+    from mgpipe.acclaim import parse_asf_text
+
+    ch = smooth_channels(60, 15)
+    skel, m = tiny_motion(ch)
+    other = parse_asf_text((FIXTURES / "tiny.asf").read_text().replace("length 7\n", "length 8\n", 1))
+    other.path = "other.asf"
+    write_clip(tmp_path / "a.h5", skel, m, name="c", source_sha256="same")
+    write_clip(tmp_path / "b.h5", other, m, name="c", source_sha256="same")
+    fa = write_segments(tmp_path / "sa.h5", [tmp_path / "a.h5"], 20, 5).fingerprint
+    fb = write_segments(tmp_path / "sb.h5", [tmp_path / "b.h5"], 20, 5).fingerprint
+    assert fa != fb
+    assert write_segments(tmp_path / "sc.h5", [tmp_path / "a.h5"], 20, 5).fingerprint == fa

@@ -87,11 +87,15 @@ class Segments:
         return parse_asf_text(self.asf_text, f"{self.path}:/skeleton/asf")
 
 
-def fingerprint(clip_sha: list[str], length: int, blend: int) -> str:
+def fingerprint(clip_sha: list[str], length: int, blend: int, skeleton_sha: str = "") -> str:
+    """Identity of a segments file for later stages: the clips (in order), L, Nb and the skeleton
+    (the same AMC on another ASF moves differently, so its distances differ too)."""
     h = hashlib.sha256()
     for s in clip_sha:
         h.update(s.encode())
     h.update(f"L={length};Nb={blend}".encode())
+    if skeleton_sha:
+        h.update(f";skeleton={skeleton_sha}".encode())
     return h.hexdigest()[:16]
 
 
@@ -137,8 +141,8 @@ def write_segments(path: str | os.PathLike, clip_paths: list[str | os.PathLike],
     seg_stop = np.array([b for c in cuts for _, b in c], dtype=np.int64)
     offset = np.concatenate([[0], np.cumsum([c.n_frames for c in clips])]).astype(np.int64)
     shas = [c.source_sha256 for c in clips]
-    fp = fingerprint(shas, length, blend)
     c0 = clips[0]
+    fp = fingerprint(shas, length, blend, c0.skeleton_sha256)
     with atomic_path(path) as tmp:
         with h5py.File(tmp, "w") as h5:
             a = h5.attrs
