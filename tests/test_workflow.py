@@ -312,8 +312,20 @@ echo $!
 """)
     submit.chmod(0o755)
     snakemake(wd, "--executor", "cluster-generic", "--cluster-generic-submit-cmd", str(submit),
-              "--jobs", "2", "--latency-wait", "10", "results/tiny/graph.json")
+              "--jobs", "2", "--latency-wait", "10", "--seconds-between-status-checks", "1",
+              "results/tiny/graph.json")
     lines = submitted.read_text().splitlines()
     assert len(lines) == 5  # convert ×2, segment, distances, graph; fetches run on the submitting host
     assert (wd / "results/tiny/graph.json").exists()
     assert planned(wd, "results/tiny/graph.json") == {}
+
+
+def test_slurm_profile_is_a_valid_profile(tmp_path: Path, mirror: Path) -> None:
+    """The plugin is not installed here: check every other setting by a dry run with the profile."""
+    profile = yaml.safe_load((REPO / "workflow/profiles/slurm/config.yaml").read_text())
+    assert profile.pop("executor") == "slurm"
+    (tmp_path / "profile").mkdir()
+    (tmp_path / "profile/config.yaml").write_text(yaml.safe_dump(profile))
+    write_config(tmp_path / "wd", tiny_config(mirror))
+    proc = snakemake(tmp_path / "wd", "--profile", str(tmp_path / "profile"), "-n", "all")
+    assert "mem_mb=16000" in proc.stdout  # distances got its own resources

@@ -84,6 +84,9 @@ def _coerce(value, schema):
         if "enum" in schema or "const" in schema:
             return value
         return _scalar(value, [t for t in types if t != "string"])
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and "string" in types \
+            and not {"integer", "number"} & set(types):
+        return str(value)  # Snakemake reads --config datasets_dir=2024 as a number
     if isinstance(value, dict):
         props = schema.get("properties", {})
         extra = schema.get("additionalProperties")

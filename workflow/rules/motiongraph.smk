@@ -40,6 +40,7 @@ rule distances:
         "results/{ds}/segments.h5",
     output:
         "results/{ds}/distances.h5",
+    threads: 4  # the stage splits rows over up to 4 threads; Snakemake caps this at --cores
     params:
         args=opts(metric=config["distance"]["metric"], weights=weights_opt(config["distance"]["weights"])),
     log:
