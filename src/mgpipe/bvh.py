@@ -110,15 +110,24 @@ BVH_ROTATION = "ZXY"   # channel order (intrinsic: R = Rz · Rx · Ry), as in th
 
 
 def bvh_rotations(rig: "Rig", local_rotations: np.ndarray) -> np.ndarray:
-    """Per joint the rotation a BVH joint carries, (F, J, 3, 3): ``C · M · Cᵀ`` = ``G_parent⁻¹ G_b``.
+    """Per joint the rotation a BVH joint carries, as quaternions (F, J, 4): ``C·M·Cᵀ``.
 
     BVH joint b sits at the *start* of ASF bone b (its OFFSET is the parent bone's vector), so its
-    global rotation must be ``G_b``; relative to the parent that is ``C_b M_b C_bᵀ`` (for the root
-    the global rotation itself). With identity rotations the rest pose is the ASF rest pose.
+    global rotation must be ``G_b``; relative to the parent that is ``C_b M_b C_bᵀ`` = ``G_p⁻¹ G_b``
+    (for the root the global rotation itself). With identity rotations the rest pose is the ASF
+    rest pose. Conjugating by C just turns the quaternion's axis: ``(v, w) → (C v, w)``.
     """
-    n, j = local_rotations.shape[:2]
-    m = Rotation.from_quat(local_rotations.reshape(-1, 4)).as_matrix().reshape(n, j, 3, 3)
-    return rig.axes[None] @ m @ np.swapaxes(rig.axes, -1, -2)[None]
+    q = np.array(local_rotations, dtype=float)
+    q[..., :3] = np.einsum("jab,fjb->fja", rig.axes, q[..., :3])
+    return q
+
+
+def unwrap_degrees(angles: np.ndarray) -> np.ndarray:
+    """Unwrap along frames (axis 0) in place: add multiples of 360° so steps stay within ±180°."""
+    if angles.shape[0] > 1:
+        turns = np.round(np.diff(angles, axis=0) / 360.0)
+        angles[1:] -= 360.0 * np.cumsum(turns, axis=0)
+    return angles
 
 
 def format_bvh(skeleton: "Skeleton", root_translation: np.ndarray, local_rotations: np.ndarray,
@@ -172,8 +181,8 @@ def format_bvh(skeleton: "Skeleton", root_translation: np.ndarray, local_rotatio
     rot = bvh_rotations(rig, local_rotations)[:, order]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")    # gimbal lock: the angles still give the same matrix
-        ang = Rotation.from_matrix(rot.reshape(-1, 3, 3)).as_euler(BVH_ROTATION, degrees=True)
-    ang = np.unwrap(ang.reshape(n, len(order), 3), period=360.0, axis=0)
+        ang = Rotation.from_quat(rot.reshape(-1, 4)).as_euler(BVH_ROTATION, degrees=True)
+    ang = unwrap_degrees(ang.reshape(n, len(order), 3))
     table = np.concatenate([root_translation, ang.reshape(n, -1)], axis=1)
     lines += ["MOTION", f"Frames: {n}", f"Frame Time: {1.0 / fps:.8f}"]
     head = ("\n".join(lines) + "\n").encode("ascii")
