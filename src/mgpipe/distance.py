@@ -168,11 +168,11 @@ class _Plan:
             w = _bone_weights(seg, rig, weights)
             joints = np.flatnonzero(w > 0)
             q = seg.local_rotations
-            ql = q[last][:, :, joints]            # (N, Nb, B, 4)
-            qf = q[first][:, :, joints]
+            ql = q[last[:, :, None], joints]      # (N, Nb, B, 4)
+            qf = q[first[:, :, None], joints]
             if joints[0] == 0:                    # root: compare tilt/roll only
-                ql[:, :, 0] = root_tilt(q[last][:, :, 0], rig.axes[0])
-                qf[:, :, 0] = root_tilt(q[first][:, :, 0], rig.axes[0])
+                ql[:, :, 0] = root_tilt(ql[:, :, 0], rig.axes[0])
+                qf[:, :, 0] = root_tilt(qf[:, :, 0], rig.axes[0])
             nb, b = ql.shape[1], ql.shape[2]
             # (K, N, 4) and (K, 4, N) with K = Nb·B (frame offset, bone) pairs.
             self.left = np.ascontiguousarray(ql.reshape(self.n, nb * b, 4).transpose(1, 0, 2))
@@ -185,9 +185,9 @@ class _Plan:
             w = _joint_weights(seg, weights)
             pw = np.broadcast_to(w, (self.nb, w.size)).ravel()
             pw = pw / pw.sum()                               # Kovar: weights sum to 1
-            p = seg.positions * seg.meters_per_unit
-            pl = p[last].reshape(self.n, -1, 3)              # (N, P, 3), P = Nb·J points
-            pr = p[first].reshape(self.n, -1, 3)
+            mpu = seg.meters_per_unit
+            pl = (seg.positions[last] * mpu).reshape(self.n, -1, 3)   # (N, P, 3), P = Nb·J
+            pr = (seg.positions[first] * mpu).reshape(self.n, -1, 3)
             (lx, lz, ly), self.left_const = self._cloud(pl, pw)
             (rx, rz, ry), self.right_const = self._cloud(pr, pw)
             # One GEMM gives both Σw(a·b) and Σw(a×b): [x z]·[[x z]; [z −x]]ᵀ, another the heights.

@@ -116,27 +116,58 @@ def _local_minima(dist: Any, a: int, b: int, nxt: np.ndarray, prev: np.ndarray) 
 
 
 def candidate_edges(dist: Any, threshold: float, *, self_edges: bool = False,
-                    local_minima: bool = False, natural_next: np.ndarray | None = None
+                    local_minima: bool = False, natural_next: np.ndarray | None = None,
+                    pool: "MinimaPool | None" = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rule 1's pairs (i, j, d_ij) with d_ij < t, in row-major order. ``dist``: array or dataset."""
+    """Rule 1's pairs (i, j, d_ij) with d_ij < t, in row-major order. ``dist``: array or dataset.
+
+    With ``local_minima`` only the cells that are local minima of the map count (``pool`` holds
+    them when already computed: they do not depend on t)."""
+    if local_minima:
+        if pool is None:
+            if natural_next is None:
+                raise ValueError("local_minima needs natural_next")
+            pool = MinimaPool.of(dist, natural_next, self_edges)
+        keep = pool.d < threshold
+        return pool.i[keep].astype(np.int64), pool.j[keep].astype(np.int64), pool.d[keep]
+    return _below(dist, threshold, self_edges, with_distance=True)
+
+
+def _below(dist: Any, threshold: float, self_edges: bool, with_distance: bool,
+           minima: tuple[np.ndarray, np.ndarray] | None = None):
     n = int(dist.shape[0])
-    if local_minima and natural_next is None:
-        raise ValueError("local_minima needs natural_next")
-    prev = natural_prev(natural_next) if local_minima else None
+    idx = np.int64 if with_distance else np.int32    # probes only need the pairs: keep them small
     src, dst, dd = [], [], []
     for a, b in _row_spans(n):
         blk = np.asarray(dist[a:b], dtype=float)
         mask = blk < threshold
         if not self_edges:
             mask[np.arange(b - a), np.arange(a, b)] = False
-        if local_minima:
-            mask &= _local_minima(dist, a, b, natural_next, prev)
+        if minima is not None:
+            mask &= _local_minima(dist, a, b, *minima)
         i, j = np.nonzero(mask)
-        src.append(i + a)
-        dst.append(j)
-        dd.append(blk[i, j])
-    cat = (lambda x, t: np.concatenate(x).astype(t)) if src else (lambda x, t: np.zeros(0, t))
-    return cat(src, np.int64), cat(dst, np.int64), cat(dd, float)
+        src.append((i + a).astype(idx))
+        dst.append(j.astype(idx))
+        if with_distance:
+            dd.append(blk[i, j])
+    cat = lambda x, t: np.concatenate(x).astype(t, copy=False) if x else np.zeros(0, t)  # noqa: E731
+    if with_distance:
+        return cat(src, idx), cat(dst, idx), cat(dd, float)
+    return cat(src, idx), cat(dst, idx)
+
+
+@dataclass
+class MinimaPool:
+    """Every local minimum of the distance map (Kovar), with its distance: t only filters it."""
+
+    i: np.ndarray
+    j: np.ndarray
+    d: np.ndarray
+
+    @classmethod
+    def of(cls, dist: Any, natural_next: np.ndarray, self_edges: bool = False) -> "MinimaPool":
+        i, j, d = _below(dist, np.inf, self_edges, True, (natural_next, natural_prev(natural_next)))
+        return cls(i.astype(np.int32), j.astype(np.int32), d)
 
 
 def _natural_distances(dist: Any, natural_next: np.ndarray) -> np.ndarray:
@@ -230,55 +261,70 @@ def offdiagonal_sample(dist: Any) -> np.ndarray:
 
 def auto_threshold(dist: Any, natural_next: np.ndarray, *, self_edges: bool = False,
                    local_minima: bool = False, quantile: float = AUTO_QUANTILE,
-                   coverage: float = AUTO_COVERAGE) -> tuple[float, dict[str, Any]]:
+                   coverage: float = AUTO_COVERAGE, pool: MinimaPool | None = None
+                   ) -> tuple[float, dict[str, Any]]:
     """Scale-free threshold: ``max(t_q, t_cover)``.
 
     ``t_q`` is the ``quantile`` of the off-diagonal distances (enough transitions for variety);
-    ``t_cover`` is the smallest quantile level (0.1 % steps, bisection — the largest SCC only grows
-    with t) whose graph, built by the same rules, has a largest SCC holding ``coverage`` of the
-    nodes. Neither depends on units, ``Nb`` or skeleton.
+    ``t_cover`` is the smallest quantile level (0.1 % steps) whose graph, built by the same rules,
+    has a largest SCC holding ``coverage`` of the nodes — found by doubling the level, then
+    bisection (the largest SCC only grows with t). If no t reaches ``coverage`` (possible with
+    ``local_minima``), the smallest t reaching the best coverage is used. Neither part depends on
+    units, ``Nb`` or skeleton. Probes hold only int32 pairs; t above every distance is known
+    to give a complete graph without building it.
     """
     n = natural_next.size
     vals = offdiagonal_sample(dist)
     if vals.size == 0:
-        return float("inf"), {"rule": "single node", "quantile": 1.0}
+        return float("inf"), {"rule": "single node", "quantile": 1.0, "coverage_reached": True}
+    if local_minima and pool is None:
+        pool = MinimaPool.of(dist, natural_next, self_edges)
+    levels = np.round(np.arange(1, 1001) / 1000, 3)
+    top = len(levels) - 1
 
-    def t_at(level: float) -> float:
-        if level >= 1.0:
+    def t_at(k: int) -> float:
+        if k >= top:
             return float(np.nextafter(vals[-1], np.inf))
-        return float(np.quantile(vals, level))
+        return float(np.quantile(vals, levels[k]))
 
     nat_ok = natural_next >= 0
-    nat_src, nat_dst = np.flatnonzero(nat_ok), natural_next[nat_ok]
+    nat_src = np.flatnonzero(nat_ok).astype(np.int32)
+    nat_dst = natural_next[nat_ok].astype(np.int32)
+    seen: dict[int, float] = {}
 
-    def cover(t: float) -> float:
-        s, d, _ = candidate_edges(dist, t, self_edges=self_edges, local_minima=local_minima,
-                                  natural_next=natural_next)
-        return _coverage(n, np.concatenate([s, nat_src]), np.concatenate([d, nat_dst]))
+    def cover(k: int) -> float:
+        if k not in seen:
+            t = t_at(k)
+            if pool is not None:
+                m = pool.d < t
+                s, d = pool.i[m], pool.j[m]
+            elif k >= top:
+                seen[k] = 1.0          # every pair is an edge: one complete graph
+                return 1.0
+            else:
+                s, d = _below(dist, t, self_edges, with_distance=False)
+            seen[k] = _coverage(n, np.concatenate([s, nat_src]), np.concatenate([d, nat_dst]))
+        return seen[k]
 
-    levels = np.round(np.arange(1, 1001) / 1000, 3)
-    lo = int(np.searchsorted(levels, quantile - 1e-12))
-    probes: list[tuple[float, float]] = []
-    c_lo = cover(t_at(levels[lo]))
-    probes.append((float(levels[lo]), c_lo))
-    if c_lo >= coverage:
-        level = float(levels[lo])
+    lo = min(int(np.searchsorted(levels, quantile - 1e-12)), top)
+    if cover(lo) >= coverage:
+        k = lo
     else:
-        c_max = cover(t_at(1.0))
-        goal = min(coverage, c_max)
-        hi = len(levels) - 1
-        while lo < hi:
+        hi = lo
+        while cover(hi) < coverage and hi < top:
+            lo = hi
+            hi = min(2 * hi + 1, top)
+        goal = min(coverage, cover(hi))
+        while lo + 1 < hi:             # cover(lo) < goal <= cover(hi)
             mid = (lo + hi) // 2
-            c = cover(t_at(levels[mid]))
-            probes.append((float(levels[mid]), c))
-            if c >= goal:
+            if cover(mid) >= goal:
                 hi = mid
             else:
-                lo = mid + 1
-        level = float(levels[lo])
-    t = t_at(level)
-    return t, {"rule": f"max(q{quantile:g}, smallest quantile with largest SCC >= {coverage:g})",
-               "quantile": level, "probes": len(probes)}
+                lo = mid
+        k = hi
+    return t_at(k), {"rule": f"max(q{quantile:g}, smallest quantile with largest SCC >= {coverage:g})",
+                     "quantile": float(levels[k]), "probes": len(seen),
+                     "coverage_reached": bool(cover(k) >= coverage)}
 
 
 def build_graph(dist: Any, seg: Segments | None = None, *, natural_next: np.ndarray | None = None,
@@ -309,6 +355,7 @@ def build_graph(dist: Any, seg: Segments | None = None, *, natural_next: np.ndar
             raise InputError(None, None, "expected finite distances",
                              f"found {blk[i, j]} at ({a + i}, {j})")
     info: dict[str, Any] = {}
+    pool = MinimaPool.of(dist, natural_next, self_edges) if local_minima else None
     if isinstance(threshold, str):
         if threshold != "auto":
             raise InputError(None, None, "expected --threshold a number or 'auto'",
@@ -318,13 +365,15 @@ def build_graph(dist: Any, seg: Segments | None = None, *, natural_next: np.ndar
                              f"found {auto_quantile}, {auto_coverage}")
         t, info = auto_threshold(dist, natural_next, self_edges=self_edges,
                                  local_minima=local_minima, quantile=auto_quantile,
-                                 coverage=auto_coverage)
+                                 coverage=auto_coverage, pool=pool)
     else:
         t = float(threshold)
         if not np.isfinite(t) or t < 0:
             raise InputError(None, None, "expected --threshold ≥ 0 (or 'auto')", f"found {t}")
+        vals = offdiagonal_sample(dist)
+        info["quantile"] = float(np.searchsorted(vals, t) / vals.size) if vals.size else 1.0
     s, d_, dd = candidate_edges(dist, t, self_edges=self_edges, local_minima=local_minima,
-                                natural_next=natural_next)
+                                natural_next=natural_next, pool=pool)
     edges = seed_weights(s, d_, dd, natural_next, t, successor_factor,
                          _natural_distances(dist, natural_next))
     out_deg = np.bincount(edges.src, minlength=n)
@@ -362,6 +411,10 @@ def build_graph(dist: Any, seg: Segments | None = None, *, natural_next: np.ndar
         "threshold": float(t),
         "threshold_rule": info.get("rule", "given"),
         "threshold_quantile": float(info.get("quantile", np.nan)),
+        "threshold_probes": int(info.get("probes", 0)),
+        **({"auto_coverage": float(auto_coverage),
+            "auto_coverage_reached": bool(info["coverage_reached"])} if "coverage_reached" in info
+           else {}),
         "successor_factor": float(successor_factor),
         "self_edges": bool(self_edges),
         "local_minima": bool(local_minima),
