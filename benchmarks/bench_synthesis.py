@@ -17,8 +17,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 from mgpipe.acclaim import write_amc
 from mgpipe.blend import align, blend, blend_weights
 from mgpipe.bvh import write_bvh

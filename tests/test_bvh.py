@@ -12,7 +12,7 @@ from mgpipe.cli import main
 from mgpipe.kinematics import Rig, forward_kinematics, motion_to_pose
 from mgpipe.store import convert
 
-from conftest import FIXTURES, data_path
+from conftest import data_path
 
 
 def bone_end_columns(rig: Rig, bvh) -> list[int]:

@@ -19,7 +19,7 @@ from mgpipe.distance import compute_distances
 from mgpipe.graph import build_graph, write_graph
 from mgpipe.kinematics import Rig, forward_kinematics, motion_positions, pose_to_channels
 from mgpipe.metrics import evaluate, motion_metrics
-from mgpipe.segments import Segments, read_segments, write_segments
+from mgpipe.segments import Segments, write_segments
 from mgpipe.store import convert, read_clip, write_clip
 from mgpipe.synthesis import (assemble, load_graph, plan_walk, read_path, synthesize,
                               write_outputs)
