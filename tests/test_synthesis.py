@@ -485,3 +485,20 @@ def test_fast_amc_writer_reads_back_like_write_amc(tmp_path):
     lines = (tmp_path / "fast.amc").read_text().splitlines()
     assert lines[:3] == ["# synthetic", ":FULLY-SPECIFIED", ":DEGREES"] and lines[3] == "1"
     assert lines[4].startswith("root ") and "  " not in lines[4]
+
+
+@pytest.mark.parametrize("length, nb", [(12, 10), (10, 10), (30, 1), (30, 2)])
+def test_odd_windows_overlapping_or_tiny_blends(tmp_path, tiny, length, nb):
+    """L < 2·Nb (a segment's blend-in and blend-out overlap), Nb = L, Nb = 1 (a cut), Nb = 2."""
+    tmp, _, _ = tiny
+    seg = write_segments(tmp_path / "s.h5", [tmp / "c0.h5", tmp / "c1.h5"], length, nb)
+    g = load_graph(built_graph(tmp_path / "g.graphml", seg), seg)
+    s = synthesize(g, seg, 900, seed=1)
+    rows = read_path_rows(s, seg)
+    assert sum(r["transition"] for r in rows) > 5
+    assert rows[-1]["output_stop"] == 900 and np.isfinite(s.root_translation).all()
+    np.testing.assert_allclose(np.linalg.norm(s.local_rotations, axis=-1), 1, atol=1e-9)
+    step = np.linalg.norm(np.diff(s.root_translation[:, [0, 2]], axis=0), axis=1)
+    src = np.linalg.norm(np.diff(seg.root_translation[:, [0, 2]], axis=0), axis=1)
+    clip_edge = np.isin(np.arange(1, seg.root_translation.shape[0]), seg.clip_offset)
+    assert step.max() <= 3 * src[~clip_edge].max()            # aligned: no jumps on the ground
