@@ -12,6 +12,7 @@ Run: python benchmarks/bench_synthesis.py [--frames 100000] [--seed 0]   (needs 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -68,11 +69,13 @@ def main() -> int:
         t_load, (seg, graph) = timed(lambda: (lambda s: (s, load_graph(graph_path, s)))(read_segments(seg_path)))
         rig = Rig.from_skeleton(seg.skeleton())
         n = args.frames
+        cpu0 = time.process_time()
         t_walk, walk = timed(lambda: plan_walk(graph, seg, n, args.seed))
         t_asm, synth = timed(lambda: assemble(seg, walk, rig=rig))
         t_ch, motion = timed(lambda: to_motion(seg, synth, rig))
         out = tmp / "out.amc"
         t_wr, _ = timed(lambda: write_amc_fixed(out, motion))
+        cpu = (time.process_time() - cpu0) / 3        # 3 repeats of each stage
         total = t_walk + t_asm + t_ch + t_wr
         trans = int(walk.transition[walk.output_start < n].sum())
         steps = int((walk.output_start < n).sum())
@@ -83,7 +86,8 @@ def main() -> int:
         print(f"    assemble (align + blend)   {t_asm:6.3f} s")
         print(f"    pose → AMC channels        {t_ch:6.3f} s")
         print(f"    format + write AMC         {t_wr:6.3f} s  ({mb:.1f} MB)")
-        print(f"    total walk+blend+write     {total:6.3f} s   [target < 3 s: {'ok' if total < 3 else 'MISSED'}]")
+        print(f"    total walk+blend+write     {total:6.3f} s   [target < 3 s: {'ok' if total < 3 else 'MISSED'}]"
+              f"  (process CPU time per run {cpu:.3f} s; load average {os.getloadavg()[0]:.1f})")
         print(f"    throughput                 {n / total:,.0f} frames/s")
 
         # (c) one transition's work alone: align, transform the incoming run head, blend Nb frames

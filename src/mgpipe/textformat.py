@@ -28,6 +28,9 @@ _TZ3 = np.array([3] + [len(s) - len(s.rstrip("0")) for s in (f"{i:03d}" for i in
 _KEEP_TOP = _words(np.stack([np.zeros(1000), np.arange(1000) >= 100, np.arange(1000) >= 10,
                              np.ones(1000)], axis=1))      # leading group: no leading zeros
 _KEEP_ALL3 = _words(np.array([[0, 1, 1, 1]]))[0]
+# keep words of an integer group by (state, value): state 0 above the leading group (nothing),
+# 1 the leading group (no leading zeros), 2 below it (all three digits)
+_KEEP_GROUP = np.concatenate([np.zeros(1000, np.uint32), _KEEP_TOP, np.full(1000, _KEEP_ALL3, np.uint32)])
 _SEP_MINUS_WORD = _words(np.array([[_SPACE, _MINUS, 0, 0]]))[0]
 _KEEP_SEP = _words(np.array([[1, 0, 0, 0], [1, 1, 0, 0]]))      # by sign: space, and '-' if < 0
 
@@ -59,7 +62,7 @@ def fixed_fields(values: np.ndarray, decimals: int) -> tuple[np.ndarray, np.ndar
     out = np.empty(x.shape + (nw,), dtype=np.uint32)
     keep = np.empty(out.shape, dtype=np.uint32)
     out[..., 0] = _SEP_MINUS_WORD
-    keep[..., 0] = _KEEP_SEP[neg.astype(np.intp)]
+    keep[..., 0] = np.take(_KEEP_SEP, neg.view(np.uint8))
     nd = np.ones(ip.shape, dtype=np.intp)     # digits of the integer part ("0" has one)
     p = 10
     while p <= top:
@@ -70,8 +73,9 @@ def fixed_fields(values: np.ndarray, decimals: int) -> tuple[np.ndarray, np.ndar
     for g in range(gi):                       # right to left
         q, d = np.divmod(q, 1000)
         w = gi - g
-        out[..., w] = _PAD_D3[d]
-        keep[..., w] = np.where(g < lead, _KEEP_ALL3, np.where(g == lead, _KEEP_TOP[d], 0))
+        out[..., w] = np.take(_PAD_D3, d)
+        state = 1 + np.sign(lead - g)         # 0 above the leading group, 1 at it, 2 below
+        keep[..., w] = np.take(_KEEP_GROUP, state * 1000 + d)
     if gf:
         q = fp * 10 ** (3 * gf - decimals)
         tz = np.zeros(fp.shape, dtype=np.intp)   # trailing zeros of the fraction
@@ -79,15 +83,15 @@ def fixed_fields(values: np.ndarray, decimals: int) -> tuple[np.ndarray, np.ndar
         for g in range(gf):                   # right to left
             q, d = np.divmod(q, 1000)
             k = gf - 1 - g                    # fraction word index, 0 holds the dot
-            out[..., 1 + gi + k] = (_DOT_D3 if k == 0 else _PAD_D3)[d]
-            tz += zero * _TZ3[d]
+            out[..., 1 + gi + k] = np.take(_DOT_D3 if k == 0 else _PAD_D3, d)
+            tz += zero * np.take(_TZ3, d)
             zero &= d == 0
         n_frac = 3 * gf - tz                  # fraction digits kept
         n = np.arange(3 * gf + 1)
         for k in range(gf):
             first = (n > 0) if k == 0 else np.zeros(n.size, bool)
             table = _words(np.stack([first, n > 3 * k, n > 3 * k + 1, n > 3 * k + 2], axis=1))
-            keep[..., 1 + gi + k] = table[n_frac]
+            keep[..., 1 + gi + k] = np.take(table, n_frac)
     return out.view(np.uint8).reshape(x.shape + (4 * nw,)), keep.view(np.uint8).reshape(x.shape + (4 * nw,)).view(bool)
 
 
