@@ -49,7 +49,7 @@ studies:
     description: >
       a short blending window makes transitions abrupt unless the threshold is adjusted
     grid:
-      segment.blend: [2, 5, 10, 20, 30]
+      segment.blend: [2, 5, 10, 15]
       graph.threshold: [auto, 4, 8]
       synthesis.seed: [0, 1, 2]
   segment_length:

@@ -29,7 +29,13 @@ COLUMNS: dict[str, tuple[str, str, str]] = {
     "root_step_max": ("output", "root_step_max", "{:.4f}"),
     "clips_visited": ("output", "clips_visited", "{:d}"),
     "nodes_visited": ("output", "nodes_visited", "{:d}"),
+    "blend_share": ("derived", "", "{:.3f}"),
+    # the same figures for the source clips (worst clip): what "smooth" means for this data
+    "source_accel_max": ("sources", "accel_max", "{:.1f}"),
+    "source_accel_p999": ("sources", "accel_p999", "{:.1f}"),
+    "source_skating": ("sources", "skating", "{:.4f}"),
 }
+REFERENCE = {"accel_p999": "source_accel_p999", "accel_max": "source_accel_max", "skating": "source_skating"}
 PLOTTED = ["nodes", "transitions", "scc_fraction", "transitions_per_min", "accel_p999", "accel_max",
            "skating", "nodes_visited"]
 LABELS = {"nodes": "graph nodes", "transitions": "graph transitions (edges)",
@@ -52,7 +58,11 @@ def summarise(points: list[dict[str, Any]], metrics: list[str], graphs: list[str
                 row[col] = g[key]
             elif src == "output":
                 row[col] = out[key]
+            elif src == "sources":
+                row[col] = max(src_clip[key] for src_clip in m["sources"])
         row["transitions_per_min"] = out["transitions"] / (out["seconds"] / 60.0)
+        # blended output frames per output frame (over 1 once blends overlap: Nb > L − Nb)
+        row["blend_share"] = out["transitions"] * int(point["segment_blend"]) / out["frames"]
         rows.append(row)
     return rows
 
@@ -102,6 +112,9 @@ def plot(path: str, rows: list[dict[str, Any]], varied: list[str], title: str) -
                 hi.append(max(vals) - mean[-1])
             label = ", ".join(f"{p}={v}" for p, v in zip(series_params, key)) or None
             ax.errorbar(px, mean, yerr=[lo, hi], marker="o", capsize=3, label=label)
+        if col in REFERENCE:
+            ref = max(float(r[REFERENCE[col]]) for r in rows)
+            ax.axhline(ref, color="0.4", linestyle="--", linewidth=1, label="worst source clip")
         ax.set_title(LABELS[col], fontsize=10)
         ax.set_xlabel(x_param)
         if not numeric_x:
@@ -109,6 +122,7 @@ def plot(path: str, rows: list[dict[str, Any]], varied: list[str], title: str) -
         ax.grid(alpha=0.3)
     if series_params:
         axes.ravel()[0].legend(fontsize=8)
+    axes.ravel()[PLOTTED.index("accel_p999")].legend(fontsize=8)
     fig.suptitle(title)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=90)
