@@ -342,3 +342,15 @@ def test_segments_fingerprint_covers_the_skeleton(tmp_path):
     fb = write_segments(tmp_path / "sb.h5", [tmp_path / "b.h5"], 20, 5).fingerprint
     assert fa != fb
     assert write_segments(tmp_path / "sc.h5", [tmp_path / "a.h5"], 20, 5).fingerprint == fa
+
+
+def test_empty_segments_are_reported(tmp_path, capsys):
+    seg = segments_of(tmp_path, [smooth_channels(60, 16)], 20, 5)
+    with h5py.File(seg.path, "r+") as h5:
+        for name in ("segment_clip", "segment_start", "segment_stop"):
+            del h5[name]
+            h5[name] = np.zeros(0, dtype=np.int64)
+    with pytest.raises(InputError, match="at least one segment"):
+        compute_distances(read_segments(seg.path))
+    assert main(["distances", str(seg.path), "-o", str(tmp_path / "d.h5")]) == 2
+    assert "at least one segment" in capsys.readouterr().err

@@ -41,9 +41,14 @@ from .segments import Segments
 DISTANCES_FORMAT = "mgpipe-distances"
 METRICS = ("joint_angle", "pointcloud")
 UNITS = {"joint_angle": "deg per bone per frame", "pointcloud": "m^2 per joint per frame"}
-# Target bytes of one (rows × N) float64 work array: small enough to stay in cache-ish memory and
-# to bound memory at N = 20 000, large enough that per-block Python overhead is negligible.
-_BLOCK_BYTES = 1 << 20
+# Work sizes. joint_angle: blocks of 64 rows, tiles of ~2^17 cells (1 MB: acc and tmp stay in
+# L2) so each (4 × tile) slice of the right features is read from cache. pointcloud: blocks of up
+# to 256 rows (its right features, Nb·J·3 per segment, are re-read once per block) and column
+# tiles of 4096 (bounded temporaries at N = 20 000).
+_ROWS_JOINT_ANGLE = 64
+_ROWS_POINTCLOUD = 256
+_TILE_CELLS = 1 << 17
+_COLS_POINTCLOUD = 4096
 
 
 @dataclass
@@ -174,9 +179,9 @@ class _Plan:
                 ql[:, :, 0] = root_tilt(ql[:, :, 0], rig.axes[0])
                 qf[:, :, 0] = root_tilt(qf[:, :, 0], rig.axes[0])
             nb, b = ql.shape[1], ql.shape[2]
-            # (K, N, 4) and (K, 4, N) with K = Nb·B (frame offset, bone) pairs.
+            # (K, N, 4) both, K = Nb·B (frame offset, bone) pairs; the right one is used transposed.
             self.left = np.ascontiguousarray(ql.reshape(self.n, nb * b, 4).transpose(1, 0, 2))
-            self.right = np.ascontiguousarray(qf.reshape(self.n, nb * b, 4).transpose(1, 2, 0))
+            self.right = np.ascontiguousarray(qf.reshape(self.n, nb * b, 4).transpose(1, 0, 2))
             self.k_weight = np.tile(w[joints], nb)
             self.unweighted = bool(np.all(self.k_weight == 1.0))
             self.scale = 1.0 / (nb * w[joints].sum())   # raw → mean degrees per bone per frame
@@ -190,12 +195,12 @@ class _Plan:
             pr = (seg.positions[first] * mpu).reshape(self.n, -1, 3)
             (lx, lz, ly), self.left_const = self._cloud(pl, pw)
             (rx, rz, ry), self.right_const = self._cloud(pr, pw)
-            # One GEMM gives both Σw(a·b) and Σw(a×b): [x z]·[[x z]; [z −x]]ᵀ, another the heights.
+            # Right-hand features stored (N, ·) so a column tile is a contiguous row slice.
             self.left_xz = np.ascontiguousarray(np.concatenate([lx, lz], axis=1))
             self.left_y = ly
-            self.right_xz = np.ascontiguousarray(np.concatenate(
-                [np.concatenate([rx, rz], axis=1), np.concatenate([rz, -rx], axis=1)]).T)
-            self.right_y = np.ascontiguousarray(ry.T)
+            self.right_c = np.ascontiguousarray(np.concatenate([rx, rz], axis=1))
+            self.right_s = np.ascontiguousarray(np.concatenate([rz, -rx], axis=1))
+            self.right_y = ry
             self.units = UNITS[metric]
 
     @staticmethod
@@ -210,30 +215,50 @@ class _Plan:
         const = (x * x + z * z + y * y) @ w
         return (x * sw, z * sw, y * sw), const
 
+    def default_rows(self) -> int:
+        """Rows per block: enough blocks for the threads, few enough that the right-hand
+        features (read once per block) are not re-read from memory thousands of times."""
+        cap = _ROWS_JOINT_ANGLE if self.metric == "joint_angle" else _ROWS_POINTCLOUD
+        return max(8, min(cap, -(-self.n // 8)))
+
     def block(self, a: int, b: int) -> tuple[np.ndarray, np.ndarray | None]:
-        """Rows [a, b) of the (normalised, raw) matrices."""
+        """Rows [a, b) of the (normalised, raw) matrices, computed in column tiles."""
+        n, r = self.n, b - a
         if self.metric == "joint_angle":
-            acc = np.zeros((b - a, self.n))
-            tmp = np.empty((b - a, self.n))
-            for k in range(self.left.shape[0]):
-                np.matmul(self.left[k, a:b], self.right[k], out=tmp)
-                np.abs(tmp, out=tmp)
-                np.minimum(tmp, 1.0, out=tmp)
-                np.arccos(tmp, out=tmp)
-                if not self.unweighted:
-                    tmp *= self.k_weight[k]
-                acc += tmp
-            acc *= 360.0 / np.pi                      # 2·arccos, in degrees
-            return acc * self.scale, acc
+            raw = np.empty((r, n))
+            cols = max(256, _TILE_CELLS // r)           # a tile of ~1 MB stays in cache
+            acc = np.empty((r, min(cols, n)))
+            tmp = np.empty_like(acc)
+            for c0 in range(0, n, cols):
+                c1 = min(c0 + cols, n)
+                w = c1 - c0
+                at, tt = acc[:, :w], tmp[:, :w]
+                at[:] = 0.0
+                for k in range(self.left.shape[0]):
+                    np.matmul(self.left[k, a:b], self.right[k, c0:c1].T, out=tt)
+                    np.abs(tt, out=tt)
+                    np.minimum(tt, 1.0, out=tt)
+                    np.arccos(tt, out=tt)
+                    if not self.unweighted:
+                        tt *= self.k_weight[k]
+                    at += tt
+                raw[:, c0:c1] = at
+            raw *= 360.0 / np.pi                      # 2·arccos, in degrees
+            return raw * self.scale, raw
         # Σw(a·b) and Σw(a×b) of the centred ground coordinates: the optimal rotation about Y
         # leaves Σw|a|² + Σw|b|² − 2·sqrt(Sc² + Ss²) in the plane (Kovar et al. 2002, closed form).
-        n = self.n
-        scs = self.left_xz[a:b] @ self.right_xz          # (rows, 2N): [Sc | Ss]
-        d = np.hypot(scs[:, :n], scs[:, n:])
-        d += self.left_y[a:b] @ self.right_y
-        d *= -2.0
-        d += self.left_const[a:b, None]
-        d += self.right_const[None, :]
+        d = np.empty((r, n))
+        left = self.left_xz[a:b]
+        for c0 in range(0, n, _COLS_POINTCLOUD):
+            c1 = min(c0 + _COLS_POINTCLOUD, n)
+            sc = left @ self.right_c[c0:c1].T
+            ss = left @ self.right_s[c0:c1].T
+            dt = np.hypot(sc, ss, out=sc)
+            dt += self.left_y[a:b] @ self.right_y[c0:c1].T
+            dt *= -2.0
+            dt += self.left_const[a:b, None]
+            dt += self.right_const[None, c0:c1]
+            d[:, c0:c1] = dt
         np.maximum(d, 0.0, out=d)                     # rounding can dip below zero at d ≈ 0
         return d, None
 
@@ -252,7 +277,7 @@ def _blas_one_thread():
 def _iter_blocks(plan: _Plan, rows: int | None, progress: bool | None
                  ) -> Iterator[tuple[int, int, np.ndarray, np.ndarray | None]]:
     n = plan.n
-    rows = rows or max(8, _BLOCK_BYTES // (8 * n))
+    rows = rows or plan.default_rows()
     spans = [(a, min(a + rows, n)) for a in range(0, n, rows)]
     if progress is None:
         progress = sys.stderr.isatty() and n >= 3000
