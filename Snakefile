@@ -43,3 +43,15 @@ rule studies:
     """Every parameter study's summary table and plot."""
     input:
         expand("results/studies/{study}/summary.{ext}", study=STUDIES, ext=["tsv", "png"]),
+
+
+# One target per dataset, named after it: `snakemake -c2 walker_fwd3`, and
+# `snakemake --report results/report.html walker_fwd3` for a report on that dataset alone.
+for _ds in DATASETS:
+
+    rule:
+        name:
+            _ds
+        input:
+            dataset_targets([_ds]),
+        localrule: True

@@ -7,7 +7,6 @@ nothing reaches the network. Most checks are dry runs (``-n``) against one full 
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import re
 import signal
@@ -22,8 +21,7 @@ import yaml
 from conftest import REPO, data_path
 
 SNAKEFILE = REPO / "Snakefile"
-RENDER = importlib.util.find_spec("mgpipe.commands.render") is not None
-AFTER_SYNTHESIS = {"synthesize", "metrics", "all"} | ({"render"} if RENDER else set())
+AFTER_SYNTHESIS = {"synthesize", "metrics", "render", "all"}
 
 
 def _env() -> dict[str, str]:
@@ -98,9 +96,9 @@ def test_all_builds_every_stage_output(built: Path) -> None:
     for rel in ["tiny.amc", "tiny/path.tsv", "tiny/clips/09_03.h5", "tiny/clips/09_08.h5", "tiny/segments.h5",
                 "tiny/distances.h5", "tiny/graph.graphml", "tiny/graph.json", "tiny/metrics.json"]:
         assert (r / rel).stat().st_size > 0, rel
-    if RENDER:
-        assert (r / "tiny" / "tiny.gif").exists()
-        assert len(list((r / "tiny" / "plots").glob("*.png"))) >= 1
+    assert (r / "tiny/tiny.gif").read_bytes()[:6] == b"GIF89a"
+    assert sorted(p.name for p in (r / "tiny/plots").glob("*.png")) == \
+        ["clips.png", "distances.png", "graph.png", "trajectory.png", "transitions.png"]
     # fetched from the mirror, recorded, and the clip HDF5 carries the AMC's sha256
     manifest = (built / "resources/cmu/09/SHA256SUMS").read_text()
     import h5py
@@ -117,6 +115,12 @@ def test_all_builds_every_stage_output(built: Path) -> None:
 
 def test_nothing_changed_runs_nothing(built: Path) -> None:
     assert planned(built, "all") == {}
+    assert planned(built, "tiny") == {}  # the dataset's own target rule: the same files
+
+
+def test_a_dataset_target_rule_builds_that_dataset(built: Path) -> None:
+    assert planned(built, "tiny", "--forcerun", "convert") == \
+        {"convert": 2, "segment": 1, "distances": 1, "graph": 1, "tiny": 1} | {r: 1 for r in AFTER_SYNTHESIS - {"all"}}
 
 
 # --------------------------------------------------------------------------------------------

@@ -4,7 +4,6 @@
 import copy
 import glob
 import hashlib
-import importlib.util
 import itertools
 import re
 import shlex
@@ -20,7 +19,10 @@ from mgpipe.errors import InputError
 from mgpipe.fetch import amc_name, asf_name, subject_id
 
 CMU_DIR = "resources/cmu"
-RESERVED = {"studies"}  # results/studies/... holds the parameter studies
+# results/studies/ holds the parameter studies; a dataset's name is also a target rule's name
+RESERVED = {"studies", "all", "fetch_asf", "fetch_amc", "convert", "segment", "distances", "graph",
+            "synthesize", "metrics", "render", "study_segment", "study_distances", "study_graph",
+            "study_synthesize", "study_metrics", "study_summary"}
 # A failing stage prints its one-line error (kept in the log) to the terminal too.
 LOGGED = " > {log:q} 2>&1 || (cat {log:q} >&2; exit 1)"
 
@@ -311,7 +313,7 @@ def load_datasets(config):
         batch = list(found)
     for name in datasets:
         if name in RESERVED:
-            _fail(name, f"the name is reserved (results/{name}/ holds something else); rename the dataset")
+            _fail(name, "the name is reserved (a rule's name, or results/studies/); rename the dataset")
     if not batch:
         raise WorkflowError("no datasets: give datasets: in config.yaml or --config datasets_dir=FOLDER")
     return datasets, batch

@@ -42,13 +42,11 @@ rule metrics:
         " --json {output:q} {params.args}" + LOGGED
 
 
-# Rendering needs `mgpipe render` (src/mgpipe/commands/render.py); without it `all` skips it.
-RENDER = importlib.util.find_spec("mgpipe.commands.render") is not None
 PLOTS = ["distances", "graph", "trajectory", "transitions", "clips"]
 
 
 def render_targets(ds):
-    return [f"results/{ds}/{ds}.gif"] + [f"results/{ds}/plots/{p}.png" for p in PLOTS] if RENDER else []
+    return [f"results/{ds}/{ds}.gif"] + [f"results/{ds}/plots/{p}.png" for p in PLOTS]
 
 
 rule render:
