@@ -224,6 +224,24 @@ def test_extension_case_is_ignored(tmp_path: Path) -> None:
     assert planned(tmp_path, "results/w/segments.h5") == {"convert": 3, "segment": 1}
 
 
+def test_unreachable_mirror_fails_fast_with_one_clear_line(tmp_path: Path, mirror: Path) -> None:
+    import socket
+
+    with socket.socket() as s:  # a port nobody listens on: what an offline mirror looks like
+        s.bind(("127.0.0.1", 0))
+        url = f"http://127.0.0.1:{s.getsockname()[1]}/subjects"
+    write_config(tmp_path, tiny_config(mirror, cmu_mirror=url))
+    t0 = time.monotonic()
+    proc = snakemake(tmp_path, "results/tiny.amc", check=False)
+    assert proc.returncode != 0 and time.monotonic() - t0 < 60
+    errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("ERROR ")]
+    assert errors == [f"ERROR {url}/09/09.asf: expected a reachable CMU mirror, found no connection "
+                      "(Connection refused); offline, point cmu_mirror at a local copy laid out as "
+                      "{subject}/{subject}.asf and {subject}/{subject}_{trial:02d}.amc "
+                      "(e.g. snakemake --config cmu_mirror=/path/to/cmu)"]
+    assert not (tmp_path / "resources/cmu/09/09.asf").exists()
+
+
 def test_failed_job_leaves_no_output_and_says_why(tmp_path: Path, mirror: Path) -> None:
     lines = (mirror / "09/09_03.amc").read_text().splitlines()
     (tmp_path / "src").mkdir()
