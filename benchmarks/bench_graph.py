@@ -63,6 +63,18 @@ def naive_joint_angle(seg: Segments, pairs: list[tuple[int, int]]) -> float:
     return (time.perf_counter() - t) / len(pairs)
 
 
+def per_pair_numpy(seg: Segments, pairs: list[tuple[int, int]]) -> float:
+    """Seconds per pair of a loop over pairs that vectorises each pair (frames × bones) with the
+    same prepared features as the real code: the fair 'no matrix products' baseline."""
+    plan = _Plan(seg, "joint_angle", {})
+    left = plan.left.transpose(1, 0, 2)      # (N, K, 4)
+    right = plan.right.transpose(1, 0, 2)
+    t = time.perf_counter()
+    for i, j in pairs:
+        np.arccos(np.minimum(np.abs(np.einsum("kc,kc->k", left[i], right[j])), 1.0)).sum()
+    return (time.perf_counter() - t) / len(pairs)
+
+
 def segments_from(folders: list[Path], tmp: Path, length: int, blend: int) -> Segments:
     clips = []
     for folder in folders:
@@ -86,12 +98,15 @@ def real_case(label: str, seg: Segments, target: float, tmp: Path) -> None:
     pairs = [tuple(x) for x in rng.integers(0, seg.n, (200, 2))]
     per_pair = naive_joint_angle(seg, pairs)
     naive = per_pair * seg.n ** 2
+    pairs_np = [tuple(x) for x in rng.integers(0, seg.n, (5000, 2))]
+    loop_np = per_pair_numpy(seg, pairs_np) * seg.n ** 2
     s = r.summary
     total = d_t + g_t + w_t
     print(f"{label}: {len(seg.clip_names)} clips, {frames} frames, L={seg.length} Nb={seg.blend} → "
           f"{seg.n} segments")
     print(f"  distances joint_angle {d_t:.3f} s (naive per-pair loop, extrapolated from "
-          f"{len(pairs)} pairs: {naive:.0f} s → {naive / d_t:.0f}x), pointcloud {p_t:.3f} s")
+          f"{len(pairs)} pairs: {naive:.0f} s → {naive / d_t:.0f}x; per-pair numpy loop "
+          f"{loop_np:.1f} s → {loop_np / d_t:.1f}x), pointcloud {p_t:.3f} s")
     print(f"  graph build {g_t:.3f} s + GraphML/JSON write {w_t:.3f} s; distances+graph "
           f"{total:.3f} s  [target < {target} s: {'ok' if total < target else 'MISSED'}]")
     print(f"  auto threshold {s['threshold']:.3f} (quantile {s['threshold_quantile']:.3f}): "

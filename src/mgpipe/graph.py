@@ -559,4 +559,8 @@ def format_summary(summary: dict[str, Any], removed: dict[str, Sequence[int]]) -
              f"dead ends before pruning: {s['dead_ends_before_pruning']}; removed: "
              f"{len(removed.get('dead_end', []))} dead ends, "
              f"{len(removed.get('not_in_largest_scc', []))} outside the largest SCC"]
+    for reason, nodes in removed.items():
+        if nodes:
+            shown = ", ".join(str(i) for i in nodes[:20]) + (", …" if len(nodes) > 20 else "")
+            lines.append(f"  removed ({reason.replace('_', ' ')}): {shown}")
     return "\n".join(lines)
