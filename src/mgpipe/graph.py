@@ -398,6 +398,8 @@ def build_graph(dist: Any, seg: Segments | None = None, *, natural_next: np.ndar
                "not_in_largest_scc": removed_all[~is_dead[removed_all]].tolist()}
     trans = ~edges.natural
     cross = trans & (seg_clip[edges.src] != seg_clip[edges.dst])
+    # How often a walk stays on its clip: mean over kept nodes of P(natural successor).
+    p_nat = np.bincount(edges.src[edges.natural], weights=edges.weight[edges.natural], minlength=n)
     summary: dict[str, Any] = {
         "segments": n,
         "nodes": int(nodes.size),
@@ -421,6 +423,7 @@ def build_graph(dist: Any, seg: Segments | None = None, *, natural_next: np.ndar
         "pruned": bool(prune),
         "clips": int(np.unique(seg_clip[nodes]).size),
         "mean_out_degree": float(len(edges) / max(nodes.size, 1)),
+        "mean_natural_probability": float(p_nat[nodes].mean()) if nodes.size else 0.0,
     }
     return GraphResult(edges=edges, nodes=nodes, threshold=t, summary=summary, removed=removed)
 
