@@ -288,7 +288,8 @@ def test_non_finite_rotations_are_reported(tmp_path, capsys):
     out = tmp_path / "d.h5"
     assert main(["distances", str(seg.path), "-o", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("ERROR") and "finite" in err and len(err.strip().splitlines()) == 1
+    assert err.startswith(f"ERROR {seg.path}") and "finite" in err
+    assert len(err.strip().splitlines()) == 1
     assert not out.exists()
 
 

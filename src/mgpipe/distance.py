@@ -165,6 +165,7 @@ class _Plan:
         if seg.n == 0:
             raise InputError(seg.path, None, "expected at least one segment", "found none")
         self.metric = metric
+        self.path = seg.path
         self.n = seg.n
         self.nb = seg.blend
         last, first = _window_rows(seg)
@@ -287,7 +288,8 @@ def _iter_blocks(plan: _Plan, rows: int | None, progress: bool | None
 
         bar = tqdm(total=n, unit="row", desc=f"distances ({plan.metric})", file=sys.stderr)
     # numpy releases the GIL in matmul and ufuncs: two threads use both cores of a laptop.
-    workers = min(os.cpu_count() or 1, 4, len(spans))
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    workers = min(cores or 1, 4, len(spans))
     with _blas_one_thread(), ThreadPoolExecutor(max_workers=max(workers, 1)) as ex:
         # keep at most 2·workers blocks in flight, so memory stays bounded
         queue: list = []
@@ -297,7 +299,7 @@ def _iter_blocks(plan: _Plan, rows: int | None, progress: bool | None
             if queue and (len(queue) >= 2 * workers or s is None):
                 (a, b), fut = queue.pop(0)
                 d, r = fut.result()
-                _check_finite(d, a)
+                _check_finite(d, a, plan.path)
                 if bar:
                     bar.update(b - a)
                 yield a, b, d, r
@@ -305,10 +307,10 @@ def _iter_blocks(plan: _Plan, rows: int | None, progress: bool | None
         bar.close()
 
 
-def _check_finite(d: np.ndarray, a: int) -> None:
+def _check_finite(d: np.ndarray, a: int, path: str | None = None) -> None:
     if not np.all(np.isfinite(d)):
         i, j = np.argwhere(~np.isfinite(d))[0]
-        raise InputError(None, None, "expected finite distances (finite rotations and positions "
+        raise InputError(path or None, None, "expected finite distances (finite rotations and positions "
                          "in segments)", f"found {d[i, j]} at ({a + i}, {j})")
 
 
