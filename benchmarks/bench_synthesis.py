@@ -26,7 +26,7 @@ from mgpipe.graph import build_graph, write_graph
 from mgpipe.kinematics import Rig
 from mgpipe.segments import read_segments, write_segments
 from mgpipe.store import convert
-from mgpipe.synthesis import assemble, load_graph, plan_walk, to_motion, write_amc_fixed
+from mgpipe.synthesis import AMC_DECIMALS, assemble, load_graph, plan_walk, to_motion
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 
@@ -74,7 +74,7 @@ def main() -> int:
         t_asm, synth = timed(lambda: assemble(seg, walk, rig=rig))
         t_ch, motion = timed(lambda: to_motion(seg, synth, rig))
         out = tmp / "out.amc"
-        t_wr, _ = timed(lambda: write_amc_fixed(out, motion))
+        t_wr, _ = timed(lambda: write_amc(out, motion, decimals=AMC_DECIMALS))
         cpu = (time.process_time() - cpu0) / 3        # 3 repeats of each stage
         total = t_walk + t_asm + t_ch + t_wr
         trans = int(walk.transition[walk.output_start < n].sum())

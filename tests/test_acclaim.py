@@ -91,7 +91,7 @@ def test_radians_amc_and_asf(tmp_path, tiny_asf):
     vals[:, rot] = np.radians(vals[:, rot])
     m0 = parse_amc(write(tmp_path, "r.amc", rad), skel)
     m0.channels = vals
-    text = format_amc(m0)
+    text = format_amc(m0).decode()
     assert ":RADIANS" in text
     m = parse_amc(write(tmp_path, "r2.amc", text), skel)
     assert m.angle_unit == "rad"

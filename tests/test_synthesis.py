@@ -476,7 +476,7 @@ def test_fast_amc_writer_reads_back_like_write_amc(tmp_path):
     skel = parse_asf(FIXTURES / "tiny.asf")
     m = tiny_walk(skel, 50, 0.3, 0.2)
     m.channels[3] = -m.channels[3]
-    synthesis.write_amc_fixed(tmp_path / "fast.amc", m)
+    write_amc(tmp_path / "fast.amc", m, decimals=synthesis.AMC_DECIMALS)
     write_amc(tmp_path / "ref.amc", m)
     a, b = parse_amc(tmp_path / "fast.amc", skel), parse_amc(tmp_path / "ref.amc", skel)
     assert a.bone_order == b.bone_order and a.channel_bones == b.channel_bones

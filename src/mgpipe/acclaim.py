@@ -622,31 +622,45 @@ def parse_amc_baseline(path: str | os.PathLike, skeleton: Skeleton) -> Motion:
     return m
 
 
-def format_amc(motion: Motion) -> str:
-    """AMC text in one ``%`` format over all values (no per-frame Python work)."""
+def format_amc(motion: Motion, decimals: int | None = None) -> bytes:
+    """AMC text without per-frame Python work.
+
+    ``decimals=None`` keeps 10 significant digits (exact round trip of any source value, one ``%``
+    format over all values); an int writes that many fixed decimals with the vectorised formatter
+    (``textformat``), several times faster — what large synthesized outputs use.
+    """
     header = [h for h in motion.header if h.startswith("#")]
     head = "\n".join(header + [":FULLY-SPECIFIED", ":RADIANS" if motion.angle_unit == "rad" else ":DEGREES"])
-    parts = ["%d"]
+    order: list[int] = []  # channel columns, bone by bone in file order
     for bone in motion.bone_order:
-        n = sum(1 for b in motion.channel_bones if b == bone)
-        parts.append(bone + " %.10g" * n)
-    frame_fmt = "\n".join(parts) + "\n"
-    order_idx = [k for bone in motion.bone_order for k, b in enumerate(motion.channel_bones) if b == bone]
-    vals = motion.channels[:, order_idx]
+        order += [k for k, b in enumerate(motion.channel_bones) if b == bone]
+    vals = motion.channels[:, order] + 0.0  # -0.0 → 0.0, so equal motions give equal bytes
     n = vals.shape[0]
+    if decimals is not None:
+        from .textformat import format_records
+
+        template: list[bytes | tuple[int, int, int]] = [(1, 0, 1), b"\n"]
+        at = 0
+        for bone in motion.bone_order:
+            k = motion.channel_bones.count(bone)
+            template += [bone.encode("ascii"), (0, at, at + k), b"\n"]
+            at += k
+        body = format_records([(vals, decimals),
+                               (np.asarray(motion.frame_numbers, dtype=float)[:, None], 0)], template)
+        return (head + "\n").encode("ascii") + body
+    parts = ["%d"] + [bone + " %.10g" * motion.channel_bones.count(bone) for bone in motion.bone_order]
+    frame_fmt = "\n".join(parts) + "\n"
     table = np.empty((n, vals.shape[1] + 1), dtype=object)
     table[:, 0] = motion.frame_numbers.astype(np.int64).tolist() if n else []
-    # Normalise -0.0 so equal motions give byte-identical files.
-    table[:, 1:] = (vals + 0.0).tolist() if n else []
-    return head + "\n" + (frame_fmt * n) % tuple(table.ravel().tolist())
+    table[:, 1:] = vals.tolist() if n else []
+    return (head + "\n" + (frame_fmt * n) % tuple(table.ravel().tolist())).encode("ascii")
 
 
-def write_amc(path: str | os.PathLike, motion: Motion) -> None:
-    """Write an AMC atomically."""
-    text = format_amc(motion)
+def write_amc(path: str | os.PathLike, motion: Motion, decimals: int | None = None) -> None:
+    """Write an AMC atomically (see :func:`format_amc`)."""
+    data = format_amc(motion, decimals)
     with atomic_path(path) as tmp:
-        with open(tmp, "w", encoding="ascii", newline="\n") as fh:
-            fh.write(text)
+        Path(tmp).write_bytes(data)
 
 
 def file_sha256(path: str | os.PathLike) -> str:

@@ -17,7 +17,7 @@ import networkx as nx
 import numpy as np
 
 from . import __version__
-from .acclaim import Motion
+from .acclaim import Motion, write_amc
 from .atomic import atomic_path, write_text
 from .blend import GroundTransform, align, blend, blend_weights, quat_mul
 from .errors import InputError
@@ -322,34 +322,12 @@ def to_motion(segments: Segments, synth: Synthesis, rig: Rig | None = None,
                                header=header, path="")
 
 
-def format_amc_fixed(motion: Motion, decimals: int = AMC_DECIMALS) -> bytes:
-    """AMC text like ``acclaim.format_amc`` but with vectorised fixed-point numbers (fast)."""
-    head = [h for h in motion.header if h.startswith("#")]
-    head += [":FULLY-SPECIFIED", ":RADIANS" if motion.angle_unit == "rad" else ":DEGREES"]
-    order: list[int] = []                        # channel columns, bone by bone in file order
-    template: list[bytes | tuple[int, int, int]] = [(1, 0, 1), b"\n"]
-    for bone in motion.bone_order:
-        cols = [k for k, b in enumerate(motion.channel_bones) if b == bone]
-        template += [bone.encode("ascii"), (0, len(order), len(order) + len(cols)), b"\n"]
-        order += cols
-    body = format_records([(motion.channels[:, order], decimals),
-                           (np.asarray(motion.frame_numbers, dtype=float)[:, None], 0)], template)
-    return ("\n".join(head) + "\n").encode("ascii") + body
-
-
-def write_amc_fixed(path: str | os.PathLike, motion: Motion, decimals: int = AMC_DECIMALS) -> None:
-    """Write an AMC atomically (see :func:`format_amc_fixed`)."""
-    data = format_amc_fixed(motion, decimals)
-    with atomic_path(path) as tmp:
-        Path(tmp).write_bytes(data)
-
-
 def write_outputs(out: str | os.PathLike, segments: Segments, synth: Synthesis, *,
                   fmt: str = "amc", path_tsv: str | os.PathLike | None = None, note: str = "") -> None:
     """Write the motion (AMC or BVH) and optionally ``path.tsv``, each atomically."""
     rig = Rig.from_skeleton(segments.skeleton())
     if fmt == "amc":
-        write_amc_fixed(out, to_motion(segments, synth, rig, note))
+        write_amc(out, to_motion(segments, synth, rig, note), decimals=AMC_DECIMALS)
     elif fmt == "bvh":
         from .bvh import write_bvh
 
