@@ -2,23 +2,24 @@
 # job, so bad input stops the workflow with one clear message instead of a failed job later.
 
 import copy
+import functools
 import glob
-import hashlib
 import itertools
 import re
 import shlex
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import jsonschema
 import yaml
 from snakemake.exceptions import WorkflowError
 
-from mgpipe.acclaim import parse_asf
+from mgpipe.acclaim import file_sha256, parse_asf
 from mgpipe.errors import InputError
 from mgpipe.fetch import amc_name, asf_name, subject_id
 
 CMU_DIR = "resources/cmu"
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")  # a dataset name (the schema's $defs/name)
 # results/studies/ holds the parameter studies; a dataset's name is also a target rule's name
 RESERVED = {"studies", "all", "fetch_asf", "fetch_amc", "convert", "segment", "distances", "graph",
             "synthesize", "metrics", "render", "study_segment", "study_distances", "study_graph",
@@ -80,8 +81,7 @@ def _coerce(value, schema):
                 v = _coerce(copy.deepcopy(value), sub)
                 tries.append((len(list(jsonschema.Draft202012Validator(sub).iter_errors(v))), v))
             return min(tries, key=lambda t: t[0])[1]
-    types = schema.get("type", [])
-    types = [types] if isinstance(types, str) else list(types)
+    types = _types(schema.get("type", []))
     if isinstance(value, str):
         if "enum" in schema or "const" in schema:
             return value
@@ -158,8 +158,6 @@ class Dataset:
     asf: str                     # path of the skeleton (a fetched one for CMU datasets)
     clips: dict                  # clip name → AMC path, in dataset order
     fps: float
-    cmu_subject: str | None = None
-    cmu_trials: list = field(default_factory=list)
 
 
 def _ci_ext(pattern, ext):
@@ -208,17 +206,19 @@ def _amc_bones(path):
     return bones
 
 
-def _sha(path):
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+@functools.lru_cache(maxsize=None)
+def _skeletons_in(folder):
+    """sha256 of each .asf in ``folder`` (asked once per folder, not once per clip)."""
+    return {p: file_sha256(p) for p in _expand(str(Path(folder) / "*.asf"), "asf")}
 
 
 def _check_one_skeleton(ds, asf, skel, amcs):
     """Clips of a dataset must share its skeleton: catch the two ways they visibly do not."""
-    asf_sha = _sha(asf)
+    asf_sha = file_sha256(asf)
     known = set(skel.bones) | {"root"}
     for amc in amcs:
-        beside = [p for p in _expand(str(Path(amc).parent / "*.asf"), "asf")]
-        if beside and all(_sha(p) != asf_sha for p in beside):
+        beside = _skeletons_in(str(Path(amc).parent))
+        if beside and asf_sha not in beside.values():
             _fail(ds, f"mixed skeletons: {amc} sits beside {', '.join(beside)}, not the dataset's "
                       f"skeleton {asf}; make one dataset per skeleton")
         unknown = [b for b in _amc_bones(amc) if b not in known]
@@ -264,8 +264,7 @@ def _cmu_dataset(name, spec, default_fps):
     clips = {Path(amc_name(s, t)).stem: f"{CMU_DIR}/{amc_name(s, t)}" for t in trials}
     if len(clips) != len(trials):
         _fail(name, f"a trial is listed twice in {trials}")
-    return Dataset(name, f"{CMU_DIR}/{asf_name(s)}", clips, float(spec.get("fps", default_fps)),
-                   cmu_subject=s, cmu_trials=trials)
+    return Dataset(name, f"{CMU_DIR}/{asf_name(s)}", clips, float(spec.get("fps", default_fps)))
 
 
 def _folder_datasets(folder, default_fps):
@@ -280,7 +279,7 @@ def _folder_datasets(folder, default_fps):
         name = sub.name
         if not asfs and not amcs:
             continue
-        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.+-]*", name):
+        if not NAME.fullmatch(name):
             raise WorkflowError(f"datasets_dir: subfolder '{name}' is not a usable dataset name "
                                 "(letters, digits, _ . + - only)")
         if not asfs:
@@ -358,12 +357,10 @@ STUDY_PARAMS = {
     "graph.threshold": "graph_threshold",
     "synthesis.seed": "synthesis_seed",
 }
-STUDY_STAGE_DIRS = {
-    "segments": "segment_length~{segment_length}/segment_blend~{segment_blend}",
-    "graph": "segment_length~{segment_length}/segment_blend~{segment_blend}/graph_threshold~{graph_threshold}",
-    "motion": "segment_length~{segment_length}/segment_blend~{segment_blend}/graph_threshold~{graph_threshold}"
-              "/synthesis_seed~{synthesis_seed}",
-}
+# Paramspace's own directory pattern (col~{col}/…), cut after each stage's last parameter.
+_LEVELS = [f"{col}~{{{col}}}" for col in STUDY_PARAMS.values()]
+STUDY_STAGE_DIRS = {"segments": "/".join(_LEVELS[:2]), "graph": "/".join(_LEVELS[:3]),
+                    "motion": "/".join(_LEVELS)}
 
 
 def _config_value(config, dotted):
@@ -385,6 +382,7 @@ def load_studies(config, datasets):
         rows = [dict(zip(STUDY_PARAMS.values(), values)) for values in itertools.product(*grid.values())]
         for row in rows:
             check_segment_params(row["segment_length"], row["segment_blend"], f"study '{name}'")
-        frame = pd.DataFrame(rows, columns=list(STUDY_PARAMS.values()), dtype=object)
-        out[name] = (spec["dataset"], Paramspace(frame))
+        space = Paramspace(pd.DataFrame(rows, columns=list(STUDY_PARAMS.values()), dtype=object))
+        assert space.wildcard_pattern == STUDY_STAGE_DIRS["motion"]
+        out[name] = (spec["dataset"], space)
     return out
