@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from mgpipe.cli import main
 from mgpipe.distance import write_distances
 from mgpipe.errors import InputError
-from mgpipe.graph import (ZERO_FLOOR, auto_threshold, build_graph, candidate_edges, read_graph,
+from mgpipe.graph import (AUTO_QUANTILE, ZERO_FLOOR, auto_threshold, build_graph, candidate_edges, read_graph,
                           seed_weights)
 from mgpipe.segments import write_segments
 from mgpipe.store import convert
@@ -194,7 +194,7 @@ def test_auto_threshold_reaches_coverage_when_possible(g):
     comps = nx.strongly_connected_components(nx.DiGraph(list(zip(s.tolist(), u.tolist()))))
     got = len(max(comps, key=len)) / nxt.size if s.size else 0
     assert got >= min(0.9, reach) - 1e-12
-    assert t >= np.quantile(d[~np.eye(nxt.size, dtype=bool)], 0.01) - 1e-12
+    assert t >= np.quantile(d[~np.eye(nxt.size, dtype=bool)], AUTO_QUANTILE) - 1e-12
 
 
 def test_errors():

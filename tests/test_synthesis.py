@@ -416,23 +416,38 @@ def test_quality_targets_walker_fwd3(walker, walker_outputs, metric):
         assert r["skating"] <= 1.3, r
 
 
-@pytest.mark.xfail(reason="seed distances (joint_angle) at the auto threshold transition every ~2 "
-                          "segments; each blend slides the planted foot ~0.5 m/s, giving 1.3-1.6x "
-                          "the worst source's skating (pointcloud graphs meet the 1.3x target)",
-                   strict=False)
 def test_skating_target_joint_angle_graph(walker, walker_outputs):
     o = walker_outputs["joint_angle", False]
     _, r = _ratios(walker, o["amc"], o["tsv"])
     assert r["skating"] <= 1.3, r
 
 
+def _seam_accel(walker, o) -> np.ndarray:
+    """Largest joint acceleration (m/s²) around each transition's blend window."""
+    s = o["synth"]
+    pos = forward_kinematics(walker["rig"], s.root_translation, s.local_rotations)[0]
+    seg = walker["seg"]
+    acc = np.linalg.norm(np.diff(pos, 2, axis=0), axis=-1).max(axis=1) * seg.fps ** 2 * seg.meters_per_unit
+    rows = synthesis.path_rows(s.walk, seg)
+    starts = [r[5] for r in rows if r[7] == 1]
+    return np.array([acc[max(a - 3, 0):a + seg.blend + 2].max() for a in starts])
+
+
 @pytest.mark.parametrize("metric", ["joint_angle", "pointcloud"])
 def test_hard_cut_is_detected_as_worse(walker, walker_outputs, metric):
-    """The acceleration metrics can fail: cutting without a blend spikes them."""
+    """The acceleration metrics can fail: cutting without a blend spikes them.
+
+    The whole-motion max is not the detector here: the sources' own max is one marker-noise spike
+    at a toe (about 1300 m/s²) that a walk may replay either way. Per seam and at the 99.9th
+    percentile the cut stands out.
+    """
     _, soft = _ratios(walker, walker_outputs[metric, False]["amc"], None)
     _, hard = _ratios(walker, walker_outputs[metric, True]["amc"], None)
     assert hard["accel_p999"] > 4 * soft["accel_p999"] and hard["accel_p999"] > 1.5, (soft, hard)
-    assert hard["accel_max"] > 1.2 * soft["accel_max"], (soft, hard)
+    soft_seams = _seam_accel(walker, walker_outputs[metric, False])
+    hard_seams = _seam_accel(walker, walker_outputs[metric, True])
+    assert np.median(hard_seams) > 3 * np.median(soft_seams), (np.median(soft_seams), np.median(hard_seams))
+    assert hard_seams.max() > 2 * soft_seams.max(), (soft_seams.max(), hard_seams.max())
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -31,7 +31,10 @@ from .segments import Segments
 
 SUCCESSOR_FACTOR = 7.0
 ZERO_FLOOR = 1e-3          # d is floored at ZERO_FLOOR·t before w = 1/d²
-AUTO_QUANTILE = 0.01       # auto threshold: at least this quantile of the off-diagonal distances …
+# auto threshold: at least this quantile of the off-diagonal distances … (0.3 %: on walker_fwd3 the
+# 1 % level gave foot skating 1.31–1.63× the worst source over seeds 0–3, 0.3 % gives 1.01–1.24× over
+# seeds 0–7 with every 1-minute walk still visiting all three clips; coverage below keeps it connected)
+AUTO_QUANTILE = 0.003
 AUTO_COVERAGE = 0.90       # … and at least enough for the largest SCC to hold this node fraction
 _SAMPLE = 4_000_000        # off-diagonal values used for quantiles (a deterministic row sample)
 _BLOCK_CELLS = 1 << 22     # matrix cells per row block
