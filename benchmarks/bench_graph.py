@@ -31,16 +31,7 @@ from mgpipe.kinematics import Rig
 from mgpipe.segments import Segments, write_segments
 from mgpipe.store import convert
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
-
-
-def best(fn, repeat: int = 3) -> float:
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
+from common import DATA, best  # noqa: E402  (benchmarks/ is on sys.path when run)
 
 
 def naive_joint_angle(seg: Segments, pairs: list[tuple[int, int]]) -> float:

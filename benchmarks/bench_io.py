@@ -17,16 +17,7 @@ from mgpipe.acclaim import parse_amc, parse_amc_baseline, parse_asf
 from mgpipe.kinematics import Rig, forward_kinematics, motion_to_pose
 from mgpipe.store import convert
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
-
-
-def best(fn, repeat: int = 5) -> float:
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
+from common import DATA, best  # noqa: E402  (benchmarks/ is on sys.path when run)
 
 
 def main() -> int:

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .kinematics import axis_rotation
+
 
 def blend_weights(nb: int) -> np.ndarray:
     """``w_i = ½ sin(iπ/(Nb−1) − π/2) + ½``, i = 0…Nb−1: 0 → 1 with zero slope at both ends.
@@ -30,15 +32,7 @@ def blend_weights(nb: int) -> np.ndarray:
 
 def rot_y(theta: np.ndarray | float) -> np.ndarray:
     """(…,3,3) rotations by ``theta`` radians about +Y (maps +Z towards +X)."""
-    theta = np.asarray(theta, dtype=float)
-    c, s = np.cos(theta), np.sin(theta)
-    out = np.zeros(theta.shape + (3, 3))
-    out[..., 0, 0] = c
-    out[..., 0, 2] = s
-    out[..., 1, 1] = 1.0
-    out[..., 2, 0] = -s
-    out[..., 2, 2] = c
-    return out
+    return axis_rotation("y", theta)
 
 
 def quat_matrix(q: np.ndarray) -> np.ndarray:

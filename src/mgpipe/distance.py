@@ -35,7 +35,7 @@ from scipy.spatial.transform import Rotation
 
 from .atomic import atomic_path
 from .errors import InputError
-from .kinematics import Rig
+from .kinematics import Rig, axis_rotation
 from .segments import Segments
 
 DISTANCES_FORMAT = "mgpipe-distances"
@@ -97,17 +97,6 @@ def _window_rows(seg: Segments) -> tuple[np.ndarray, np.ndarray]:
     return (stop - nb)[:, None] + k, start[:, None] + k
 
 
-def _rot_y(theta: np.ndarray) -> np.ndarray:
-    c, s = np.cos(theta), np.sin(theta)
-    m = np.zeros(theta.shape + (3, 3))
-    m[..., 0, 0] = c
-    m[..., 0, 2] = s
-    m[..., 1, 1] = 1.0
-    m[..., 2, 0] = -s
-    m[..., 2, 2] = c
-    return m
-
-
 def root_tilt(root_local: np.ndarray, root_axis: np.ndarray) -> np.ndarray:
     """Root rotation with the facing removed, as (…, 4) xyzw quaternions.
 
@@ -119,7 +108,7 @@ def root_tilt(root_local: np.ndarray, root_axis: np.ndarray) -> np.ndarray:
     if not np.allclose(root_axis, np.eye(3)):
         m = root_axis @ m @ root_axis.T
     theta = np.arctan2(m[:, 0, 2], m[:, 2, 2])
-    rest = np.swapaxes(_rot_y(theta), -1, -2) @ m
+    rest = np.swapaxes(axis_rotation("y", theta), -1, -2) @ m
     return Rotation.from_matrix(rest).as_quat().reshape(shape + (4,))
 
 

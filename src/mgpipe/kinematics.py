@@ -57,8 +57,9 @@ class Rig:
         return len(self.names)
 
 
-def _elementary(axis: str, angles: np.ndarray) -> np.ndarray:
-    """(F,3,3) rotations about one principal axis, angles in radians."""
+def axis_rotation(axis: str, angles: np.ndarray | float) -> np.ndarray:
+    """(…,3,3) rotations about one principal axis (right-handed), angles in radians."""
+    angles = np.asarray(angles, dtype=float)
     c, s = np.cos(angles), np.sin(angles)
     out = np.zeros(angles.shape + (3, 3))
     i = "xyz".index(axis)
@@ -73,9 +74,9 @@ def _elementary(axis: str, angles: np.ndarray) -> np.ndarray:
 
 def euler_matrices(seq: str, angles: np.ndarray) -> np.ndarray:
     """Extrinsic rotations in ``seq`` order (first axis applied first), angles (F, len(seq)) in radians."""
-    m = _elementary(seq[0], angles[:, 0])
+    m = axis_rotation(seq[0], angles[:, 0])
     for k in range(1, len(seq)):
-        m = _elementary(seq[k], angles[:, k]) @ m
+        m = axis_rotation(seq[k], angles[:, k]) @ m
     return m
 
 
