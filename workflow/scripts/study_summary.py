@@ -108,8 +108,9 @@ def plot(path: str, rows: list[dict[str, Any]], varied: list[str], title: str) -
                     continue
                 px.append(float(x) if numeric_x else i)
                 mean.append(sum(vals) / len(vals))
-                lo.append(mean[-1] - min(vals))
-                hi.append(max(vals) - mean[-1])
+                # max(0, …): the mean of equal values can round past them by an ulp
+                lo.append(max(0.0, mean[-1] - min(vals)))
+                hi.append(max(0.0, max(vals) - mean[-1]))
             label = ", ".join(f"{p}={v}" for p, v in zip(series_params, key)) or None
             ax.errorbar(px, mean, yerr=[lo, hi], marker="o", capsize=3, label=label)
         if col in REFERENCE:
