@@ -5,8 +5,10 @@ import copy
 import functools
 import glob
 import itertools
+import os
 import re
 import shlex
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +19,10 @@ from snakemake.exceptions import WorkflowError
 from mgpipe.acclaim import file_sha256, parse_asf
 from mgpipe.errors import InputError
 from mgpipe.fetch import amc_name, asf_name, subject_id
+
+# Jobs call `mgpipe`: find it beside the Python that runs Snakemake, also when that environment is
+# not activated (`/path/to/venv/bin/snakemake …`). Jobs inherit this, cluster jobs re-parse it.
+os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
 
 CMU_DIR = "resources/cmu"
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")  # a dataset name (the schema's $defs/name)
