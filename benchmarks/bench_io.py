@@ -5,13 +5,10 @@ Run: python benchmarks/bench_io.py   (needs ../shared/data)
 
 from __future__ import annotations
 
-import statistics
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-import numpy as np
 
 from mgpipe.acclaim import parse_amc, parse_amc_baseline, parse_asf
 from mgpipe.kinematics import Rig, forward_kinematics, motion_to_pose

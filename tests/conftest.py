@@ -27,3 +27,17 @@ def tiny_asf() -> Path:
 @pytest.fixture
 def tiny_amc() -> Path:
     return FIXTURES / "tiny.amc"
+
+
+@pytest.fixture(scope="session")
+def walker_fwd3_clips(tmp_path_factory) -> list[Path]:
+    """The three walker_fwd3 clips converted to HDF5, once per test session."""
+    from mgpipe.store import convert
+
+    root = data_path("walker_fwd3")
+    tmp = tmp_path_factory.mktemp("walker_fwd3_clips")
+    clips = []
+    for amc in sorted(root.glob("*.AMC")):
+        convert(root / "walker.ASF", amc, tmp / f"{amc.stem}.h5")
+        clips.append(tmp / f"{amc.stem}.h5")
+    return clips

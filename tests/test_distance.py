@@ -12,8 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from mgpipe.acclaim import parse_amc, parse_asf
 from mgpipe.cli import main
-from mgpipe.distance import (compute_distances, open_distances, parse_weights, root_tilt,
-                             write_distances)
+from mgpipe.distance import compute_distances, open_distances, parse_weights, root_tilt
 from mgpipe.errors import InputError
 from mgpipe.segments import read_segments, write_segments
 from mgpipe.store import convert, write_clip

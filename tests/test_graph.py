@@ -17,9 +17,7 @@ from mgpipe.errors import InputError
 from mgpipe.graph import (AUTO_QUANTILE, ZERO_FLOOR, auto_threshold, build_graph, candidate_edges, read_graph,
                           seed_weights)
 from mgpipe.segments import write_segments
-from mgpipe.store import convert
 
-from conftest import data_path
 from test_distance import segments_of, smooth_channels
 
 # Clip A = segments 0, 1, 2; clip B = segments 3, 4.
@@ -302,15 +300,9 @@ def test_cli_non_finite_and_bad_files(tiny_files, tmp_path, capsys):
 # ---- real data ----------------------------------------------------------------------------------
 
 @pytest.fixture(scope="session")
-def walker_fwd3_segments(tmp_path_factory):
-    root = data_path("walker_fwd3")
+def walker_fwd3_segments(tmp_path_factory, walker_fwd3_clips):
     tmp = tmp_path_factory.mktemp("walker_fwd3")
-    clips = []
-    for amc in sorted(root.glob("*.AMC")):
-        out = tmp / f"{amc.stem}.h5"
-        convert(root / "walker.ASF", amc, out)
-        clips.append(out)
-    return write_segments(tmp / "segments.h5", clips, 30, 10)    # the CLI defaults
+    return write_segments(tmp / "segments.h5", walker_fwd3_clips, 30, 10)    # the CLI defaults
 
 
 def test_walker_fwd3_graph_at_defaults(walker_fwd3_segments, tmp_path):

@@ -13,7 +13,7 @@ from mgpipe.bvh import read_bvh
 from mgpipe.kinematics import (Rig, euler_matrices, forward_kinematics, motion_positions,
                                motion_to_pose, pose_to_channels, quats_to_angles)
 
-from conftest import FIXTURES, data_path
+from conftest import data_path
 
 # ASF bone whose END equals the BVH joint's position (DESIGN.md §4).
 BVH_PAIRS = {

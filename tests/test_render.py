@@ -23,7 +23,7 @@ from mgpipe import render
 from mgpipe.acclaim import Motion, parse_amc, parse_asf, write_amc
 from mgpipe.cli import main
 from mgpipe.errors import InputError
-from mgpipe.segments import read_segments, write_segments
+from mgpipe.segments import write_segments
 from mgpipe.store import write_clip
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-import pytest
 
 from mgpipe.acclaim import file_sha256, parse_amc, parse_asf, write_amc
 from mgpipe.cli import main

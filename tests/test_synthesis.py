@@ -20,7 +20,7 @@ from mgpipe.graph import build_graph, write_graph
 from mgpipe.kinematics import Rig, forward_kinematics, motion_positions, pose_to_channels
 from mgpipe.metrics import evaluate, motion_metrics
 from mgpipe.segments import Segments, write_segments
-from mgpipe.store import convert, read_clip, write_clip
+from mgpipe.store import read_clip, write_clip
 from mgpipe.synthesis import (assemble, load_graph, plan_walk, read_path, synthesize,
                               write_outputs)
 
@@ -106,15 +106,11 @@ def tiny(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def walker(tmp_path_factory):
+def walker(tmp_path_factory, walker_fwd3_clips):
     """walker_fwd3 converted, segmented (L=30, Nb=10), graphs for both distance metrics."""
     root = data_path("walker_fwd3")
     tmp = tmp_path_factory.mktemp("walker_synth")
-    clips = []
-    for amc in sorted(root.glob("*.AMC")):
-        convert(root / "walker.ASF", amc, tmp / f"{amc.stem}.h5")
-        clips.append(tmp / f"{amc.stem}.h5")
-    seg = write_segments(tmp / "segments.h5", clips, L, NB)
+    seg = write_segments(tmp / "segments.h5", walker_fwd3_clips, L, NB)
     graphs = {m: built_graph(tmp / f"graph_{m}.graphml", seg, m) for m in ("joint_angle", "pointcloud")}
     rig = Rig.from_skeleton(seg.skeleton())
     sources = [motion_metrics(seg.positions[seg.clip_offset[c]:seg.clip_offset[c + 1]], rig.names,

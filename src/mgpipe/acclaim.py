@@ -374,7 +374,7 @@ def _parse_bonedata(items: list[tuple[int, str]], path: str, to_deg: float,
             raise InputError(path, begin_line, "expected a bone other than 'root' in :bonedata",
                              "found 'root'")
         if name in bones:
-            raise InputError(path, begin_line, f"expected bone names to be unique", f"found {name!r} twice")
+            raise InputError(path, begin_line, "expected bone names to be unique", f"found {name!r} twice")
         dof = tuple(fields.get("dof", ()))  # type: ignore[arg-type]
         if limits and len(limits) != len(dof):
             raise InputError(path, limits_line or begin_line,
@@ -592,7 +592,7 @@ def _parse_amc_careful(lines: list[str], start: int, skeleton: Skeleton, path: s
             raise InputError(path, no, "expected a frame number", f"found {shorten(s)}")
         if bone not in expected_set:
             if bone in skeleton.bones:
-                raise InputError(path, no, f"expected a bone with dofs", f"found {bone!r}, which has none")
+                raise InputError(path, no, "expected a bone with dofs", f"found {bone!r}, which has none")
             raise InputError(path, no, f"expected a bone of {Path(skeleton.path).name or 'the skeleton'}",
                              f"found unknown bone {shorten(bone)}")
         if bone in current:

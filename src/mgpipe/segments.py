@@ -6,7 +6,6 @@ import hashlib
 import os
 import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 import h5py
 import numpy as np
@@ -109,7 +108,7 @@ def build_segments(clip_paths: list[str | os.PathLike], length: int, blend: int,
         raise InputError(None, None, "expected --length ≥ 1 and --blend ≥ 1",
                          f"found length {length}, blend {blend}")
     if blend > length:
-        raise InputError(None, None, f"expected --blend (Nb) ≤ --length (L)",
+        raise InputError(None, None, "expected --blend (Nb) ≤ --length (L)",
                          f"found Nb={blend} > L={length}")
     clips: list[Clip] = []
     cuts: list[list[tuple[int, int]]] = []

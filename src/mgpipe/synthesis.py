@@ -18,12 +18,11 @@ import numpy as np
 
 from . import __version__
 from .acclaim import Motion, write_amc
-from .atomic import atomic_path, write_text
+from .atomic import write_text
 from .blend import GroundTransform, align, blend, blend_weights, quat_mul
 from .errors import InputError
 from .kinematics import Rig, pose_to_channels, quats_to_angles
 from .segments import Segments
-from .textformat import format_records
 
 PATH_COLUMNS = ("step", "node", "clip", "source_start", "source_stop", "output_start",
                 "output_stop", "transition")
