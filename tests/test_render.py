@@ -67,7 +67,8 @@ def _fabricate(root: Path, cut_every: int = 4) -> dict[str, Path]:
     d = np.linalg.norm(a[:, None] - b[None], axis=-1).mean(axis=-1) * seg.meters_per_unit * 100
     with h5py.File(root / "distances.h5", "w") as h5:
         h5["distances"] = d
-        h5.attrs.update(metric="fabricated", units="cm per joint", blend=NB, segments_fingerprint=seg.fingerprint)
+        h5.attrs.update(format="mgpipe-distances", metric="fabricated", units="cm per joint", blend=NB,
+                        segments_fingerprint=seg.fingerprint)
     off = ~np.eye(n, dtype=bool)
     t = float(np.percentile(d[off], 5))
     nxt = seg.natural_next()
@@ -337,6 +338,7 @@ def test_wrong_distance_shape_exits_2(fab, tmp_path, capsys):
     bad = tmp_path / "d.h5"
     with h5py.File(bad, "w") as h5:
         h5["distances"] = np.zeros((3, 3))
+        h5.attrs.update(format="mgpipe-distances", metric="m", units="u", blend=NB, segments_fingerprint="x")
     rc = main(["render", "--segments", str(fab["segments"]), "--distances", str(bad), "--graph", str(fab["graph"]),
                "--amc", str(fab["amc"]), "--path", str(fab["path"]), "--dataset", "x",
                "--plots-dir", str(tmp_path / "p")])

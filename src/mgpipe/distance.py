@@ -37,6 +37,7 @@ from .atomic import atomic_path
 from .errors import InputError
 from .kinematics import Rig, axis_rotation
 from .segments import Segments
+from .store import open_h5
 
 DISTANCES_FORMAT = "mgpipe-distances"
 METRICS = ("joint_angle", "pointcloud")
@@ -373,16 +374,11 @@ class DistanceFile:
 
 def open_distances(path: str | os.PathLike) -> DistanceFile:
     """Open a distances file and check its format (clear error otherwise)."""
-    try:
-        h5 = h5py.File(path, "r")
-    except (FileNotFoundError, OSError):
-        raise InputError(path, None, "expected a distances HDF5 file (from 'mgpipe distances')",
-                         "found none that HDF5 can open") from None
+    h5 = open_h5(path, DISTANCES_FORMAT, "distances", "mgpipe distances")
     a = h5.attrs
-    if a.get("format") != DISTANCES_FORMAT or "distances" not in h5:
+    if "distances" not in h5:
         h5.close()
-        raise InputError(path, None, f"expected an HDF5 file with format={DISTANCES_FORMAT!r}",
-                         "found another kind of file")
+        raise InputError(path, None, "expected a dataset 'distances'", "found none")
     ds = h5["distances"]
     if ds.ndim != 2 or ds.shape[0] != ds.shape[1]:
         h5.close()

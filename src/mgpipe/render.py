@@ -22,7 +22,6 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import h5py
 import matplotlib
 import networkx as nx
 import numpy as np
@@ -34,6 +33,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from .acclaim import parse_amc
 from .atomic import atomic_path
+from .distance import open_distances
 from .errors import InputError
 from .kinematics import Rig, motion_positions
 from .segments import Segments, read_segments
@@ -162,14 +162,8 @@ def load_inputs(segments: str | os.PathLike, distances: str | os.PathLike, graph
                 amc: str | os.PathLike, path: str | os.PathLike, dataset: str) -> RenderInputs:
     """Read every stage's output the figures use; the AMC is re-read so the figures show the file."""
     seg = read_segments(segments)
-    try:
-        with h5py.File(distances, "r") as h5:
-            d = h5["distances"][()]
-            units = str(h5.attrs.get("units", ""))
-            metric = str(h5.attrs.get("metric", ""))
-    except (FileNotFoundError, OSError, KeyError):
-        raise InputError(distances, None, "expected a distances HDF5 with dataset 'distances'",
-                         "found none that can be read") from None
+    with open_distances(distances) as df:
+        d, units, metric = df.distances[()], df.units, df.metric
     if d.shape != (seg.n, seg.n):
         raise InputError(distances, None, f"expected a {seg.n}×{seg.n} matrix (one row per segment)",
                          f"found shape {d.shape}")

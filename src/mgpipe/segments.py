@@ -14,7 +14,7 @@ from .acclaim import Motion, parse_asf_text
 from .atomic import atomic_path
 from .errors import InputError
 from .kinematics import Rig
-from .store import Clip, _dataset, _str_list, _strings, read_clip
+from .store import Clip, _dataset, _str_list, _strings, open_h5, read_clip, str_scalar
 
 SEGMENTS_FORMAT = "mgpipe-segments"
 
@@ -174,18 +174,9 @@ def write_segments(path: str | os.PathLike, clip_paths: list[str | os.PathLike],
 
 
 def read_segments(path: str | os.PathLike) -> Segments:
-    try:
-        h5 = h5py.File(path, "r")
-    except (FileNotFoundError, OSError):
-        raise InputError(path, None, "expected a segments HDF5 file (from 'mgpipe segment')",
-                         "found none that HDF5 can open") from None
-    with h5:
+    with open_h5(path, SEGMENTS_FORMAT, "segments", "mgpipe segment") as h5:
         a = h5.attrs
-        if a.get("format") != SEGMENTS_FORMAT:
-            raise InputError(path, None, f"expected an HDF5 file with format={SEGMENTS_FORMAT!r}",
-                             "found another kind of file")
-        asf = h5["skeleton_asf"][()]
-        asf = asf.decode() if isinstance(asf, bytes) else str(asf)
+        asf = str_scalar(h5["skeleton_asf"])
         template = Motion(channels=np.zeros((0, len(h5["channel_bones"]))),
                           channel_bones=_str_list(h5["channel_bones"]),
                           channel_dofs=_str_list(h5["channel_dofs"]),

@@ -119,28 +119,34 @@ def _str_list(ds: h5py.Dataset) -> list[str]:
     return [s.decode("utf-8") if isinstance(s, bytes) else str(s) for s in ds[()]]
 
 
-def open_clip_file(path: str | os.PathLike) -> h5py.File:
-    """Open and check that it is a clip file (clear error otherwise)."""
+def str_scalar(ds: h5py.Dataset) -> str:
+    v = ds[()]
+    return v.decode("utf-8") if isinstance(v, bytes) else str(v)
+
+
+def open_h5(path: str | os.PathLike, fmt: str, kind: str, made_by: str) -> h5py.File:
+    """Open an mgpipe HDF5 for reading, checking its ``format`` attribute (one clear error)."""
+    what = f"a {kind} HDF5 file (from '{made_by}')"
     try:
         h5 = h5py.File(path, "r")
     except FileNotFoundError:
-        raise InputError(path, None, "expected an existing clip HDF5 file", "found no such file") from None
+        raise InputError(path, None, f"expected {what}", "found no such file") from None
     except OSError:
-        raise InputError(path, None, "expected an HDF5 clip file (from 'mgpipe convert')",
-                         "found something HDF5 cannot open") from None
-    if h5.attrs.get("format") != CLIP_FORMAT:
+        raise InputError(path, None, f"expected {what}", "found something HDF5 cannot open") from None
+    if h5.attrs.get("format") != fmt:
         h5.close()
-        raise InputError(path, None, f"expected an HDF5 file with format={CLIP_FORMAT!r}",
-                         "found another kind of file")
+        raise InputError(path, None, f"expected {what} with format={fmt!r}", "found another kind of file")
     return h5
+
+
+def open_clip_file(path: str | os.PathLike) -> h5py.File:
+    return open_h5(path, CLIP_FORMAT, "clip", "mgpipe convert")
 
 
 def read_clip(path: str | os.PathLike) -> Clip:
     with open_clip_file(path) as h5:
         a = h5.attrs
-        text = h5["skeleton/asf"][()]
-        text = text.decode("utf-8") if isinstance(text, bytes) else str(text)
-        skel = parse_asf_text(text, f"{path}:/skeleton/asf")
+        skel = parse_asf_text(str_scalar(h5["skeleton/asf"]), f"{path}:/skeleton/asf")
         skel.path = str(a["source_asf"])
         motion = Motion(channels=h5["channels"][()], channel_bones=_str_list(h5["channel_bones"]),
                         channel_dofs=_str_list(h5["channel_dofs"]),
