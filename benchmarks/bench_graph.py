@@ -36,7 +36,7 @@ from common import DATA, best  # noqa: E402  (benchmarks/ is on sys.path when ru
 
 def naive_joint_angle(seg: Segments, pairs: list[tuple[int, int]]) -> float:
     """Seconds per pair of a straightforward loop: per pair, per frame, per bone (scipy)."""
-    rig = Rig.from_skeleton(seg.skeleton())
+    rig = seg.rig
     bones = [j for j in range(1, rig.n_joints) if rig.rot_dofs[j]]
     q = seg.local_rotations
     nb = seg.blend

@@ -23,7 +23,6 @@ from mgpipe.blend import align, blend, blend_weights
 from mgpipe.bvh import write_bvh
 from mgpipe.distance import compute_distances
 from mgpipe.graph import build_graph, write_graph
-from mgpipe.kinematics import Rig
 from mgpipe.segments import read_segments, write_segments
 from mgpipe.store import convert
 from mgpipe.synthesis import AMC_DECIMALS, assemble, load_graph, plan_walk, to_motion
@@ -67,7 +66,7 @@ def main() -> int:
         print(f"prepare (convert, segment, distances, graph): {time.perf_counter() - t0:.2f} s")
 
         t_load, (seg, graph) = timed(lambda: (lambda s: (s, load_graph(graph_path, s)))(read_segments(seg_path)))
-        rig = Rig.from_skeleton(seg.skeleton())
+        rig = seg.rig
         n = args.frames
         cpu0 = time.process_time()
         t_walk, walk = timed(lambda: plan_walk(graph, seg, n, args.seed))
@@ -112,7 +111,7 @@ def main() -> int:
               f"{t_asm / max(trans, 1) * 1e6:.0f} µs")
 
         t_slow, _ = timed(lambda: write_amc(tmp / "slow.amc", motion), repeat=1)
-        t_bvh, _ = timed(lambda: write_bvh(tmp / "out.bvh", seg.skeleton(), synth.root_translation,
+        t_bvh, _ = timed(lambda: write_bvh(tmp / "out.bvh", seg.skeleton, synth.root_translation,
                                            synth.local_rotations, fps=seg.fps), repeat=1)
         print(f"(d) acclaim.write_amc (%.10g): {t_slow:6.3f} s  vs fixed-point writer {t_wr:.3f} s "
               f"({t_slow / t_wr:.1f}×);  BVH write: {t_bvh:.3f} s")

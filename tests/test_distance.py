@@ -198,9 +198,8 @@ def test_matches_naive_per_pair_loop(tmp_path):
     res = compute_distances(seg, "joint_angle", rows=3)     # many small blocks
     q = seg.local_rotations
     nb = seg.blend
-    from mgpipe.kinematics import Rig
 
-    rig = Rig.from_skeleton(seg.skeleton())
+    rig = seg.rig
     bones = [j for j in range(1, rig.n_joints) if rig.rot_dofs[j]]
     for i in range(seg.n):
         for j in range(seg.n):

@@ -112,7 +112,7 @@ def walker(tmp_path_factory, walker_fwd3_clips):
     tmp = tmp_path_factory.mktemp("walker_synth")
     seg = write_segments(tmp / "segments.h5", walker_fwd3_clips, L, NB)
     graphs = {m: built_graph(tmp / f"graph_{m}.graphml", seg, m) for m in ("joint_angle", "pointcloud")}
-    rig = Rig.from_skeleton(seg.skeleton())
+    rig = seg.rig
     sources = [motion_metrics(seg.positions[seg.clip_offset[c]:seg.clip_offset[c + 1]], rig.names,
                               seg.fps, seg.meters_per_unit) for c in range(len(seg.clip_names))]
     return {"tmp": tmp, "seg": seg, "graphs": graphs, "rig": rig, "sources": sources, "root": root}
@@ -276,7 +276,7 @@ def test_cli_same_seed_same_bytes_other_seed_other_walk(tiny, tmp_path):
     rows = read_path(p1)
     assert list(rows[0]) == list(synthesis.PATH_COLUMNS)
     assert rows[-1]["output_stop"] == 1500
-    skel = seg.skeleton()
+    skel = seg.skeleton
     m = parse_amc(a1, skel)
     assert m.n_frames == 1500 and m.frame_numbers[0] == 1
     assert m.bone_order == seg.amc_template.bone_order
@@ -293,7 +293,7 @@ def test_cli_start_node_and_bvh(tiny, tmp_path):
                  "--start", str(start)]) == 0
     b = read_bvh(bvh)
     s = synthesize(g, seg, 300, seed=0, start=start)
-    rig = Rig.from_skeleton(seg.skeleton())
+    rig = seg.rig
     pos = forward_kinematics(rig, s.root_translation, s.local_rotations)[0]
     pb = b.positions()
     ends = [b.names.index(rig.names[int(np.flatnonzero(rig.parents == j)[0])])
@@ -363,7 +363,7 @@ def walker_outputs(walker):
 
 def test_written_amc_reproduces_the_synthesized_pose(walker, walker_outputs):
     o = walker_outputs["joint_angle", False]
-    skel = walker["seg"].skeleton()
+    skel = walker["seg"].skeleton
     back = motion_positions(skel, parse_amc(o["amc"], skel), walker["rig"])
     s = o["synth"]
     pos = forward_kinematics(walker["rig"], s.root_translation, s.local_rotations)[0]
@@ -377,7 +377,7 @@ def test_euler_channels_stay_continuous_across_joins(walker, walker_outputs):
     (Away from joins the root can swing fast where the heading passes ±90°: XYZ Euler gimbal lock,
     the same as in the source files; FK is unaffected, see the read-back test.)"""
     o = walker_outputs["joint_angle", False]
-    skel = walker["seg"].skeleton()
+    skel = walker["seg"].skeleton
     tpl = walker["seg"].amc_template
     out = parse_amc(o["amc"], skel).channels
     srcs = [parse_amc(p, skel).channels for p in sorted(walker["root"].glob("*.AMC"))]

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_path
+from .atomic import write_bytes
 from .errors import InputError, shorten
 
 ROTATION_DOFS = ("rx", "ry", "rz")
@@ -658,9 +658,7 @@ def format_amc(motion: Motion, decimals: int | None = None) -> bytes:
 
 def write_amc(path: str | os.PathLike, motion: Motion, decimals: int | None = None) -> None:
     """Write an AMC atomically (see :func:`format_amc`)."""
-    data = format_amc(motion, decimals)
-    with atomic_path(path) as tmp:
-        Path(tmp).write_bytes(data)
+    write_bytes(path, format_amc(motion, decimals))
 
 
 def file_sha256(path: str | os.PathLike) -> str:

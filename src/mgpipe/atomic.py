@@ -27,6 +27,12 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         raise
 
 
+def write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Atomically write a binary (or already encoded) file."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
 def write_text(path: str | os.PathLike, text: str) -> None:
     """Atomically write a text file with ``\\n`` line ends (byte-identical on every platform)."""
     with atomic_path(path) as tmp:

@@ -172,17 +172,12 @@ def format_bvh(skeleton: "Skeleton", root_translation: np.ndarray, local_rotatio
         lines.append(pad + "}")
 
     emit(0, 0)
-    order: list[int] = []          # joints in the order the hierarchy lists them (depth first)
-    stack = [0]
-    while stack:
-        i = stack.pop()
-        order.append(i)
-        stack.extend(reversed(children[i]))
-    rot = bvh_rotations(rig, local_rotations)[:, order]
+    # Rig joints are already depth first, the order the hierarchy above lists them.
+    rot = bvh_rotations(rig, local_rotations)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")    # gimbal lock: the angles still give the same matrix
         ang = Rotation.from_quat(rot.reshape(-1, 4)).as_euler(BVH_ROTATION, degrees=True)
-    ang = unwrap_degrees(ang.reshape(n, len(order), 3))
+    ang = unwrap_degrees(ang.reshape(n, rig.n_joints, 3))
     table = np.concatenate([root_translation, ang.reshape(n, -1)], axis=1)
     lines += ["MOTION", f"Frames: {n}", f"Frame Time: {1.0 / fps:.8f}"]
     head = ("\n".join(lines) + "\n").encode("ascii")
@@ -198,10 +193,7 @@ def write_bvh(path: str | os.PathLike, skeleton: "Skeleton", root_translation: n
     vector. Rotations are ``C·M·Cᵀ`` in ZXY channels, so BVH joint positions equal our FK's bone
     ends (a bone's end = its children's BVH joint, or its End Site for a leaf).
     """
-    from .atomic import atomic_path
+    from .atomic import write_bytes
 
-    data = format_bvh(skeleton, np.asarray(root_translation, dtype=float),
-                      np.asarray(local_rotations, dtype=float), fps)
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
+    write_bytes(path, format_bvh(skeleton, np.asarray(root_translation, dtype=float),
+                                 np.asarray(local_rotations, dtype=float), fps))

@@ -160,7 +160,7 @@ class _Plan:
         self.nb = seg.blend
         last, first = _window_rows(seg)
         if metric == "joint_angle":
-            rig = Rig.from_skeleton(seg.skeleton())
+            rig = seg.rig
             w = _bone_weights(seg, rig, weights)
             joints = np.flatnonzero(w > 0)
             q = seg.local_rotations

@@ -174,7 +174,7 @@ def _fetch_one(mirror: str, rel: str, dest: Path, timeout: float, validate) -> t
             return target, False
     data = read_source(mirror, rel, timeout)
     src = source_of(mirror, rel)
-    with atomic_path(target) as tmp:
+    with atomic_path(target) as tmp:  # parsed before it is renamed into place
         tmp.write_bytes(data)
         try:
             validate(tmp)

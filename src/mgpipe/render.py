@@ -35,7 +35,7 @@ from .acclaim import parse_amc
 from .atomic import atomic_path
 from .distance import open_distances
 from .errors import InputError
-from .kinematics import Rig, motion_positions
+from .kinematics import motion_positions
 from .segments import Segments, read_segments
 
 DPI = 100
@@ -171,9 +171,9 @@ def load_inputs(segments: str | os.PathLike, distances: str | os.PathLike, graph
     if "threshold" not in summary:
         raise InputError(graph, None, "expected a 'threshold' in graph.json or the GraphML attributes",
                          "found none")
-    skel = seg.skeleton()
+    skel = seg.skeleton
     motion = parse_amc(amc, skel)
-    pos = motion_positions(skel, motion, Rig.from_skeleton(skel))
+    pos = motion_positions(skel, motion, seg.rig)
     table = read_path_table(path)
     if table.output_stop.max() > pos.shape[0]:
         raise InputError(path, None, f"expected output frames within the AMC's {pos.shape[0]}",

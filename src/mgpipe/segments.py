@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import sys
@@ -10,7 +11,7 @@ from dataclasses import dataclass
 import h5py
 import numpy as np
 
-from .acclaim import Motion, parse_asf_text
+from .acclaim import Motion, Skeleton, parse_asf_text
 from .atomic import atomic_path
 from .errors import InputError
 from .kinematics import Rig
@@ -62,11 +63,6 @@ class Segments:
     def n(self) -> int:
         return int(self.seg_clip.shape[0])
 
-    def rows(self, i: int) -> slice:
-        """Rows of segment i in the concatenated frame arrays."""
-        base = int(self.clip_offset[self.seg_clip[i]])
-        return slice(base + int(self.seg_start[i]), base + int(self.seg_stop[i]))
-
     @property
     def seg_row_start(self) -> np.ndarray:
         return self.clip_offset[self.seg_clip] + self.seg_start
@@ -82,8 +78,14 @@ class Segments:
         nxt[last] = -1
         return nxt
 
-    def skeleton(self):
+    @functools.cached_property
+    def skeleton(self) -> Skeleton:
+        """The dataset's skeleton, parsed once from the stored ASF text."""
         return parse_asf_text(self.asf_text, f"{self.path}:/skeleton/asf")
+
+    @functools.cached_property
+    def rig(self) -> Rig:
+        return Rig.from_skeleton(self.skeleton)
 
 
 def fingerprint(clip_sha: list[str], length: int, blend: int, skeleton_sha: str = "") -> str:

@@ -15,11 +15,12 @@ from pathlib import Path
 
 import networkx as nx
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from . import __version__
 from .acclaim import Motion, write_amc
 from .atomic import write_text
-from .blend import GroundTransform, align, blend, blend_weights, quat_mul
+from .blend import GroundTransform, align, blend, blend_weights
 from .errors import InputError
 from .kinematics import Rig, pose_to_channels, quats_to_angles
 from .segments import Segments
@@ -195,13 +196,6 @@ def _runs(walk: Walk) -> list[tuple[int, int]]:
     return list(zip(first.tolist(), last.tolist()))
 
 
-def _axis_quat(axis: str, angle: np.ndarray) -> np.ndarray:
-    q = np.zeros(angle.shape + (4,))
-    q[..., "xyz".index(axis)] = np.sin(angle / 2)
-    q[..., 3] = np.cos(angle / 2)
-    return q
-
-
 def project_to_dofs(local: np.ndarray, rot_dofs: list[str]) -> np.ndarray:
     """Snap 2-dof joints onto rotations their AMC channels can express (in place, returned).
 
@@ -213,7 +207,7 @@ def project_to_dofs(local: np.ndarray, rot_dofs: list[str]) -> np.ndarray:
     for j, seq in enumerate(rot_dofs):
         if len(seq) == 2 and local.shape[0]:
             a = quats_to_angles(local[:, j], seq, degrees=False)
-            local[:, j] = quat_mul(_axis_quat(seq[1], a[:, 1]), _axis_quat(seq[0], a[:, 0]))
+            local[:, j] = Rotation.from_euler(seq, a).as_quat()
     return local
 
 
@@ -224,7 +218,7 @@ def assemble(segments: Segments, walk: Walk, *, hard_cut: bool = False,
     ``hard_cut`` replaces the blend by a cut to the aligned new segment (weights all 1) — the
     baseline the quality metrics must tell apart.
     """
-    rig = rig or Rig.from_skeleton(segments.skeleton())
+    rig = rig or segments.rig
     c_root = rig.axes[0]
     nb = segments.blend
     w = np.ones(nb) if hard_cut else blend_weights(nb)
@@ -313,7 +307,7 @@ def read_path(path: str | os.PathLike) -> list[dict[str, object]]:
 def to_motion(segments: Segments, synth: Synthesis, rig: Rig | None = None,
               note: str = "") -> Motion:
     """AMC channels in the dataset's layout and angle unit (root's global rotation → local)."""
-    rig = rig or Rig.from_skeleton(segments.skeleton())
+    rig = rig or segments.rig
     tpl = segments.amc_template
     ch = pose_to_channels(rig, tpl, synth.root_translation, synth.local_rotations)
     header = list(tpl.header) + [f"# mgpipe {__version__} synthesize{(' ' + note) if note else ''}"]
@@ -324,13 +318,12 @@ def to_motion(segments: Segments, synth: Synthesis, rig: Rig | None = None,
 def write_outputs(out: str | os.PathLike, segments: Segments, synth: Synthesis, *,
                   fmt: str = "amc", path_tsv: str | os.PathLike | None = None, note: str = "") -> None:
     """Write the motion (AMC or BVH) and optionally ``path.tsv``, each atomically."""
-    rig = Rig.from_skeleton(segments.skeleton())
     if fmt == "amc":
-        write_amc(out, to_motion(segments, synth, rig, note), decimals=AMC_DECIMALS)
+        write_amc(out, to_motion(segments, synth, segments.rig, note), decimals=AMC_DECIMALS)
     elif fmt == "bvh":
         from .bvh import write_bvh
 
-        write_bvh(out, segments.skeleton(), synth.root_translation, synth.local_rotations,
+        write_bvh(out, segments.skeleton, synth.root_translation, synth.local_rotations,
                   fps=segments.fps)
     else:
         raise InputError(None, None, "expected --format amc or bvh", f"found {fmt!r}")
