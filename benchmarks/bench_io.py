@@ -37,6 +37,7 @@ def main() -> int:
     motion.frame_numbers = motion.frame_numbers[:5000]
     t, m = motion_to_pose(skel, motion, rig, as_matrix=True)
     fk = best(lambda: forward_kinematics(rig, t, m), repeat=10)
+    fk_pos = best(lambda: forward_kinematics(rig, t, m, rotations=False), repeat=10)
     pose = best(lambda: motion_to_pose(skel, motion, rig, as_matrix=True), repeat=10)
 
     def naive():  # one frame at a time, same maths
@@ -44,7 +45,8 @@ def main() -> int:
             forward_kinematics(rig, t[f:f + 1], m[f:f + 1])
     naive_t = best(naive, repeat=3) * 50
     print(f"FK 5000 frames x {rig.n_joints} joints: {fk * 1e3:.1f} ms (+ {pose * 1e3:.1f} ms AMC angles "
-          f"-> rotations); per-frame loop {naive_t * 1e3:.0f} ms, {naive_t / fk:.0f}x  [target < 50 ms]")
+          f"-> rotations); per-frame loop {naive_t * 1e3:.0f} ms, {naive_t / fk:.0f}x  [target < 50 ms]; "
+          f"positions only {fk_pos * 1e3:.1f} ms")
 
     clips = sorted((p for p in DATA.rglob("*") if p.suffix.lower() == ".amc"), key=lambda p: p.stat().st_size)
     big = clips[-1]

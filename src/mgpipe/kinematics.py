@@ -103,12 +103,13 @@ def motion_to_pose(skel: Skeleton, motion: Motion, rig: Rig | None = None,
     return root_t, Rotation.from_matrix(local.reshape(-1, 3, 3)).as_quat().reshape(n, rig.n_joints, 4)
 
 
-def forward_kinematics(rig: Rig, root_translation: np.ndarray, local: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray]:
+def forward_kinematics(rig: Rig, root_translation: np.ndarray, local: np.ndarray,
+                       rotations: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
     """Global joint positions (F,J,3; bone *ends*, root = translation) and rotations (F,J,3,3).
 
     ``G_b = G_parent · C · M · C⁻¹`` and ``p_b = p_parent + G_b · offset`` (DESIGN.md §4).
-    ``local`` is (F,J,4) quaternions or (F,J,3,3) matrices.
+    ``local`` is (F,J,4) quaternions or (F,J,3,3) matrices. ``rotations=False`` skips the global
+    rotations (returns None for them): half the work when only positions are wanted.
     """
     n = local.shape[0]
     if local.shape[-1] == 4:
@@ -133,15 +134,16 @@ def forward_kinematics(rig: Rig, root_translation: np.ndarray, local: np.ndarray
             pj = pos[p] + hj @ (c.T @ rig.offsets[j])
         h.append(hj)
         pos.append(pj)
-        glob.append((hj.reshape(-1, 3) @ c.T).reshape(n, 3, 3))
-    return np.stack(pos, axis=1), np.stack(glob, axis=1)
+        if rotations:
+            glob.append((hj.reshape(-1, 3) @ c.T).reshape(n, 3, 3))
+    return np.stack(pos, axis=1), (np.stack(glob, axis=1) if rotations else None)
 
 
 def motion_positions(skel: Skeleton, motion: Motion, rig: Rig | None = None) -> np.ndarray:
     """Global joint positions straight from AMC channels (the common case)."""
     rig = rig or Rig.from_skeleton(skel)
     root_t, local = motion_to_pose(skel, motion, rig, as_matrix=True)
-    return forward_kinematics(rig, root_t, local)[0]
+    return forward_kinematics(rig, root_t, local, rotations=False)[0]
 
 
 def pose_to_channels(rig: Rig, motion_template: Motion, root_translation: np.ndarray,

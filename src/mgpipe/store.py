@@ -66,7 +66,7 @@ def write_clip(path: str | os.PathLike, skeleton: Skeleton, motion: Motion, *, f
     """Compute FK once and store the clip with its raw channels and the skeleton (atomically)."""
     rig = Rig.from_skeleton(skeleton)
     root_t, local_m = motion_to_pose(skeleton, motion, rig, as_matrix=True)
-    positions, _ = forward_kinematics(rig, root_t, local_m)
+    positions, _ = forward_kinematics(rig, root_t, local_m, rotations=False)
     from scipy.spatial.transform import Rotation
 
     n = motion.n_frames
