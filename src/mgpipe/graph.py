@@ -251,11 +251,11 @@ def offdiagonal_sample(dist: Any) -> np.ndarray:
     step = max(1, int(np.ceil(n * (n - 1) / _SAMPLE)))
     vals = []
     for a, b in _row_spans(n):
-        rows = np.arange(a, b)
-        rows = rows[rows % step == 0]
+        first = a + (-a) % step            # read only the sampled rows (h5py slices with a step)
+        rows = np.arange(first, b, step)
         if rows.size == 0:
             continue
-        blk = np.asarray(dist[a:b], dtype=float)[rows - a]
+        blk = np.asarray(dist[first:b:step], dtype=float)
         mask = np.ones(blk.shape, dtype=bool)
         mask[np.arange(rows.size), rows] = False
         vals.append(blk[mask])
