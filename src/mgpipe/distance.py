@@ -35,7 +35,8 @@ from scipy.spatial.transform import Rotation
 
 from .atomic import atomic_path
 from .errors import InputError
-from .kinematics import Rig, axis_rotation
+from .blend import facing_angle, rot_y
+from .kinematics import Rig
 from .segments import Segments
 from .store import open_h5
 
@@ -108,8 +109,7 @@ def root_tilt(root_local: np.ndarray, root_axis: np.ndarray) -> np.ndarray:
     m = Rotation.from_quat(root_local.reshape(-1, 4)).as_matrix()
     if not np.allclose(root_axis, np.eye(3)):
         m = root_axis @ m @ root_axis.T
-    theta = np.arctan2(m[:, 0, 2], m[:, 2, 2])
-    rest = np.swapaxes(axis_rotation("y", theta), -1, -2) @ m
+    rest = np.swapaxes(rot_y(facing_angle(m)), -1, -2) @ m
     return Rotation.from_matrix(rest).as_quat().reshape(shape + (4,))
 
 
