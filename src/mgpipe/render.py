@@ -37,6 +37,7 @@ from .distance import open_distances
 from .errors import InputError
 from .kinematics import motion_positions
 from .segments import Segments, read_segments
+from .synthesis import read_path
 
 DPI = 100
 #: Figure sizes in inches (pixels = inches × DPI); ``graph`` grows with the number of clips.
@@ -44,8 +45,6 @@ FIGSIZE = {"distances": (12.0, 5.6), "trajectory": (8.0, 7.0), "transitions": (1
            "clips": (8.0, 7.0)}
 GIF_SIZE = (480, 360)
 PNG_METADATA = {"Software": None}
-PATH_COLUMNS = ("step", "node", "clip", "source_start", "source_stop", "output_start",
-                "output_stop", "transition")
 
 
 # --------------------------------------------------------------------------------------------
@@ -93,39 +92,13 @@ class RenderInputs:
 
 
 def read_path_table(path: str | os.PathLike) -> PathTable:
-    """Parse ``path.tsv`` (docs/formats.md), naming the line of anything malformed."""
-    try:
-        lines = Path(path).read_text(encoding="utf-8").splitlines()
-    except FileNotFoundError:
-        raise InputError(path, None, "expected a path.tsv from 'mgpipe synthesize'", "found no such file") from None
-    if not lines:
-        raise InputError(path, 1, "expected a header row " + "\t".join(PATH_COLUMNS), "found an empty file")
-    header = lines[0].split("\t")
-    missing = [c for c in PATH_COLUMNS if c not in header]
-    if missing:
-        raise InputError(path, 1, "expected columns " + ", ".join(PATH_COLUMNS),
-                         "found no " + ", ".join(missing))
-    col = {c: header.index(c) for c in PATH_COLUMNS}
-    ints = {c: [] for c in PATH_COLUMNS if c != "clip"}
-    clips: list[str] = []
-    for no, ln in enumerate(lines[1:], 2):
-        if not ln.strip():
-            continue
-        f = ln.split("\t")
-        if len(f) != len(header):
-            raise InputError(path, no, f"expected {len(header)} tab-separated fields", f"found {len(f)}")
-        clips.append(f[col["clip"]])
-        for c in ints:
-            try:
-                ints[c].append(int(f[col[c]]))
-            except ValueError:
-                raise InputError(path, no, f"expected an integer in column {c}",
-                                 f"found {f[col[c]][:40]!r}") from None
-    if not clips:
-        raise InputError(path, 2, "expected at least one visited segment", "found only the header")
-    a = {c: np.asarray(v, dtype=np.int64) for c, v in ints.items()}
-    return PathTable(node=a["node"], clip=clips, output_start=a["output_start"],
-                     output_stop=a["output_stop"], transition=a["transition"].astype(bool))
+    """``path.tsv`` (read by ``synthesis.read_path``) as arrays."""
+    rows = read_path(path)
+    col = {c: np.array([r[c] for r in rows], dtype=np.int64) for c in ("node", "output_start",
+                                                                        "output_stop", "transition")}
+    return PathTable(node=col["node"], clip=[str(r["clip"]) for r in rows],
+                     output_start=col["output_start"], output_stop=col["output_stop"],
+                     transition=col["transition"].astype(bool))
 
 
 def read_graph(path: str | os.PathLike) -> tuple[nx.DiGraph, dict]:

@@ -285,10 +285,13 @@ def format_path(rows: list[tuple]) -> str:
 
 
 def read_path(path: str | os.PathLike) -> list[dict[str, object]]:
-    """``path.tsv`` back as dicts (ints where the column is numeric)."""
-    lines = Path(path).read_text(encoding="utf-8").splitlines()
+    """``path.tsv`` back as dicts (ints where the column is numeric), naming any malformed line."""
+    try:
+        lines = Path(path).read_text(encoding="utf-8").splitlines()
+    except FileNotFoundError:
+        raise InputError(path, None, "expected a path.tsv from 'mgpipe synthesize'", "found no such file") from None
     if not lines or tuple(lines[0].split("\t")) != PATH_COLUMNS:
-        raise InputError(path, 1, f"expected the header {' '.join(PATH_COLUMNS)}",
+        raise InputError(path, 1, f"expected the header columns {' '.join(PATH_COLUMNS)}",
                          f"found {lines[0][:60]!r}" if lines else "an empty file")
     out = []
     for no, ln in enumerate(lines[1:], 2):
@@ -296,11 +299,15 @@ def read_path(path: str | os.PathLike) -> list[dict[str, object]]:
         if len(vals) != len(PATH_COLUMNS):
             raise InputError(path, no, f"expected {len(PATH_COLUMNS)} tab-separated columns",
                              f"found {len(vals)}")
-        try:
-            out.append({k: (v if k == "clip" else int(v)) for k, v in zip(PATH_COLUMNS, vals)})
-        except ValueError:
-            raise InputError(path, no, "expected integers in the numeric columns",
-                             f"found {ln[:60]!r}") from None
+        row: dict[str, object] = {}
+        for k, v in zip(PATH_COLUMNS, vals):
+            try:
+                row[k] = v if k == "clip" else int(v)
+            except ValueError:
+                raise InputError(path, no, f"expected an integer in column {k}", f"found {v[:40]!r}") from None
+        out.append(row)
+    if not out:
+        raise InputError(path, 2, "expected at least one visited segment", "found only the header")
     return out
 
 
