@@ -548,12 +548,18 @@ def write_graph(path: str | os.PathLike, result: GraphResult, seg: Segments, *,
 
 
 def read_graph(path: str | os.PathLike) -> nx.DiGraph:
-    """GraphML back with integer node ids."""
+    """GraphML back with integer node ids (one clear error for a missing, malformed or foreign file)."""
     try:
         return nx.read_graphml(path, node_type=int)
-    except (FileNotFoundError, OSError):
+    except FileNotFoundError:
         raise InputError(path, None, "expected a GraphML file (from 'mgpipe graph')",
-                         "found none") from None
+                         "found no such file") from None
+    except ValueError:
+        raise InputError(path, None, "expected node ids that are segment indices",
+                         "found a non-integer id") from None
+    except Exception as err:  # networkx/lxml raise assorted types for malformed XML
+        raise InputError(path, None, "expected a GraphML file (from 'mgpipe graph')",
+                         f"found unreadable content ({type(err).__name__})") from None
 
 
 def format_summary(summary: dict[str, Any], removed: dict[str, Sequence[int]]) -> str:

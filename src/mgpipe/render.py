@@ -33,6 +33,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from .acclaim import parse_amc
 from .atomic import atomic_path
+from . import graph as graph_mod
 from .distance import open_distances
 from .errors import InputError
 from .kinematics import motion_positions
@@ -103,18 +104,9 @@ def read_path_table(path: str | os.PathLike) -> PathTable:
 
 def read_graph(path: str | os.PathLike) -> tuple[nx.DiGraph, dict]:
     """The pruned graph with int node ids, and its summary (``graph.json`` beside it, else GraphML attrs)."""
-    try:
-        g = nx.read_graphml(path)
-    except (FileNotFoundError, OSError):
-        raise InputError(path, None, "expected a GraphML file from 'mgpipe graph'", "found none that can be read") from None
-    except Exception as err:  # networkx raises several kinds on malformed XML
-        raise InputError(path, None, "expected a valid GraphML file", f"found {type(err).__name__}: {err}") from None
-    try:
-        g = nx.relabel_nodes(g, {n: int(n) for n in g.nodes})
-    except ValueError:
-        raise InputError(path, None, "expected node ids that are segment indices", "found a non-integer id") from None
+    g = graph_mod.read_graph(path)
     summary = dict(g.graph)
-    side = Path(path).with_suffix(".json")
+    side = graph_mod.json_path(path)
     if side.exists():
         try:
             summary.update(json.loads(side.read_text(encoding="utf-8")))
@@ -123,12 +115,9 @@ def read_graph(path: str | os.PathLike) -> tuple[nx.DiGraph, dict]:
     return g, summary
 
 
-def _removed_nodes(summary: dict, graph: nx.DiGraph, n: int) -> np.ndarray:
-    raw = summary.get("removed_nodes", [])
-    if isinstance(raw, str):
-        raw = [int(x) for x in raw.replace(" ", "").split(",") if x]
-    removed = set(int(x) for x in raw) | (set(range(n)) - set(graph.nodes))
-    return np.array(sorted(removed), dtype=np.int64)
+def _removed_nodes(graph: nx.DiGraph, n: int) -> np.ndarray:
+    """Segments not in the pruned graph (what the summary's ``removed_nodes`` lists)."""
+    return np.setdiff1d(np.arange(n, dtype=np.int64), np.fromiter(graph.nodes, dtype=np.int64))
 
 
 def load_inputs(segments: str | os.PathLike, distances: str | os.PathLike, graph: str | os.PathLike,
@@ -155,7 +144,7 @@ def load_inputs(segments: str | os.PathLike, distances: str | os.PathLike, graph
         raise InputError(path, None, f"expected nodes 0…{seg.n - 1}", f"found {int(table.node.max())}")
     return RenderInputs(dataset=dataset, seg=seg, distances=d, distance_units=units, metric=metric,
                         graph=g, threshold=float(summary["threshold"]),
-                        removed=_removed_nodes(summary, g, seg.n), positions=pos, path=table,
+                        removed=_removed_nodes(g, seg.n), positions=pos, path=table,
                         graph_summary=summary)
 
 
@@ -219,19 +208,8 @@ def source_values(seg: Segments, fn) -> np.ndarray:
 
 def _output_clip_index(inp: RenderInputs) -> np.ndarray:
     """(F,) source clip index of each output frame (a blend window belongs to the segment entered)."""
-    n_frames = inp.positions.shape[0]
-    idx = np.full(n_frames, -1, dtype=np.int64)
-    clip_of_node = inp.seg.seg_clip[inp.path.node]
-    lengths = np.diff(np.append(inp.path.output_start, inp.path.output_stop[-1]))
-    frames = np.repeat(clip_of_node, np.maximum(lengths, 0))
-    start = int(inp.path.output_start[0])
-    idx[start:start + frames.shape[0]] = frames[: n_frames - start]
-    if start > 0:
-        idx[:start] = clip_of_node[0]
-    tail = start + frames.shape[0]
-    if tail < n_frames:
-        idx[tail:] = clip_of_node[-1]
-    return idx
+    step = np.searchsorted(inp.path.output_start, np.arange(inp.positions.shape[0]), side="right") - 1
+    return inp.seg.seg_clip[inp.path.node][np.clip(step, 0, None)]
 
 
 def transition_windows(inp: RenderInputs) -> np.ndarray:
@@ -437,7 +415,7 @@ def plot_trajectory(inp: RenderInputs, out: str | os.PathLike) -> Path:
     ax.plot(x[-1], z[-1], "s", color="#d62728", ms=10, mec="black", zorder=4, label="end")
     ax.annotate("start", (x[0], z[0]), xytext=(8, 8), textcoords="offset points", weight="bold")
     ax.annotate("end", (x[-1], z[-1]), xytext=(8, -14), textcoords="offset points", weight="bold")
-    used = np.unique(cidx[cidx >= 0])
+    used = np.unique(cidx)
     handles = [Line2D([], [], color=colors[k], lw=3, label=inp.seg.clip_names[k]) for k in used[:12]]
     if used.size > 12:
         handles.append(Line2D([], [], color="none", label=f"… {used.size - 12} more clips"))
@@ -741,7 +719,7 @@ def render_animation(inp: RenderInputs, gif: str | os.PathLike, fps_out: float =
     n_shown = int(frames[-1]) + 1
     bar_w, bar_h = (w - 20) * S, 6 * S
     cols = np.minimum((np.arange(bar_w) * n_shown) // bar_w, n_shown - 1)
-    bar_arr = np.array(clip_rgb, dtype=np.uint8)[np.clip(clip_idx[cols], 0, None)]
+    bar_arr = np.array(clip_rgb, dtype=np.uint8)[clip_idx[cols]]
     for s0, _ in win:
         if s0 < n_shown:
             x = int(s0 * bar_w / n_shown)

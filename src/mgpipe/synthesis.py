@@ -22,6 +22,7 @@ from .acclaim import Motion, write_amc
 from .atomic import write_text
 from .blend import GroundTransform, align, blend, blend_weights
 from .errors import InputError
+from .graph import read_graph
 from .kinematics import Rig, pose_to_channels, quats_to_angles
 from .segments import Segments
 
@@ -75,16 +76,7 @@ class Synthesis:
 
 def load_graph(path: str | os.PathLike, segments: Segments) -> WalkGraph:
     """Read a GraphML motion graph and check it against ``segments`` (clear errors, exit 2)."""
-    path = str(path)
-    try:
-        g = nx.read_graphml(path)
-    except FileNotFoundError:
-        raise InputError(path, None, "expected a GraphML file (from 'mgpipe graph')",
-                         "found no such file") from None
-    except Exception as err:  # networkx/lxml raise assorted types for malformed XML
-        raise InputError(path, None, "expected a GraphML file (from 'mgpipe graph')",
-                         f"found unreadable content ({type(err).__name__})") from None
-    return check_graph(g, segments, path)
+    return check_graph(read_graph(path), segments, str(path))
 
 
 def check_graph(g: nx.DiGraph, segments: Segments, path: str = "<graph>") -> WalkGraph:
