@@ -47,28 +47,35 @@ def foot_contact(positions: np.ndarray, joint_names: Sequence[str], fps: float,
     return contact, np.hypot(v[..., 0], v[..., 2])
 
 
+def joint_accelerations(positions: np.ndarray, fps: float, meters_per_unit: float) -> np.ndarray:
+    """(F−2, J) acceleration magnitudes in m/s² at the interior frames (central second difference)."""
+    d2 = positions[2:] - 2.0 * positions[1:-1] + positions[:-2]
+    return np.linalg.norm(d2, axis=-1) * (meters_per_unit * fps * fps)
+
+
+def root_steps(positions: np.ndarray, meters_per_unit: float) -> np.ndarray:
+    """(F−1,) horizontal root displacement per frame in metres."""
+    return np.linalg.norm(np.diff(positions[:, 0, [0, 2]], axis=0), axis=-1) * meters_per_unit
+
+
 def motion_metrics(positions: np.ndarray, joint_names: Sequence[str], fps: float,
                    meters_per_unit: float) -> dict[str, float]:
     """Smoothness and skating figures of one motion (positions: F × J × 3, ASF units)."""
-    p = positions * meters_per_unit
-    f = p.shape[0]
+    f = positions.shape[0]
     out: dict[str, float] = {"frames": int(f), "seconds": f / fps}
-    step = np.hypot(*np.diff(p[:, 0][:, [0, 2]], axis=0).T) if f > 1 else np.zeros(1)
-    out["root_step_max"] = float(step.max())
+    out["root_step_max"] = float(root_steps(positions, meters_per_unit).max()) if f > 1 else 0.0
+    out.update(accel_max=0.0, accel_p999=0.0, contact_fraction=float("nan"), skating=float("nan"),
+               skating_p95=float("nan"))
     if f > 2:
-        acc = np.linalg.norm(p[2:] - 2 * p[1:-1] + p[:-2], axis=-1) * fps ** 2
+        acc = joint_accelerations(positions, fps, meters_per_unit)
         out["accel_max"] = float(acc.max())
         out["accel_p999"] = float(np.percentile(acc, 99.9))
-        out.update(contact_fraction=float("nan"), skating=float("nan"), skating_p95=float("nan"))
         if all(f in joint_names for f in FEET):        # skeletons without the CMU feet: no skating
             contact, speed = foot_contact(positions, joint_names, fps, meters_per_unit)
             s = speed[contact]
             out["contact_fraction"] = float(contact.mean())
             out["skating"] = float(s.mean()) if s.size else 0.0
             out["skating_p95"] = float(np.percentile(s, 95)) if s.size else 0.0
-    else:
-        out.update(accel_max=0.0, accel_p999=0.0, contact_fraction=float("nan"),
-                   skating=float("nan"), skating_p95=float("nan"))
     return out
 
 

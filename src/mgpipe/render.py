@@ -37,6 +37,7 @@ from . import graph as graph_mod
 from .distance import open_distances
 from .errors import InputError
 from .kinematics import motion_positions
+from .metrics import joint_accelerations, root_steps
 from .segments import Segments, read_segments
 from .synthesis import read_path
 
@@ -179,9 +180,8 @@ def joint_acceleration(positions: np.ndarray, fps: float, mpu: float, reduce: st
     """
     out = np.full(positions.shape[0], np.nan)
     if positions.shape[0] >= 3:
-        acc = np.linalg.norm(positions[2:] - 2.0 * positions[1:-1] + positions[:-2], axis=-1)
-        red = acc.max(axis=-1) if reduce == "max" else acc.mean(axis=-1)
-        out[1:-1] = red * mpu * fps * fps
+        acc = joint_accelerations(positions, fps, mpu)
+        out[1:-1] = acc.max(axis=-1) if reduce == "max" else acc.mean(axis=-1)
     return out
 
 
@@ -193,8 +193,7 @@ def mean_joint_acceleration(positions: np.ndarray, fps: float, mpu: float) -> np
 def root_speed(positions: np.ndarray, fps: float, mpu: float) -> np.ndarray:
     """(F,) horizontal root speed in m/s from the step into each frame (frame 0 NaN)."""
     out = np.full(positions.shape[0], np.nan)
-    step = np.diff(positions[:, 0, [0, 2]], axis=0)
-    out[1:] = np.linalg.norm(step, axis=-1) * mpu * fps
+    out[1:] = root_steps(positions, mpu) * fps
     return out
 
 
