@@ -20,7 +20,7 @@ import urllib.request
 from pathlib import Path
 from typing import Iterator
 
-from .acclaim import Skeleton, parse_amc, parse_asf
+from .acclaim import Skeleton, file_sha256, parse_amc, parse_asf
 from .atomic import atomic_path, write_text
 from .errors import InputError
 
@@ -165,7 +165,7 @@ def _fetch_one(mirror: str, rel: str, dest: Path, timeout: float, validate) -> t
     folder = target.parent
     if target.exists():
         known = read_manifest(folder).get(target.name)
-        digest = sha256_bytes(target.read_bytes())
+        digest = file_sha256(target)
         if known == digest:
             return target, False
         if known is None:  # put there by hand: keep it if it parses, and record it

@@ -101,9 +101,8 @@ def fingerprint(clip_sha: list[str], length: int, blend: int, skeleton_sha: str 
 
 
 def build_segments(clip_paths: list[str | os.PathLike], length: int, blend: int,
-                   warn=None) -> tuple[list[Clip], list[list[tuple[int, int]]]]:
+) -> tuple[list[Clip], list[list[tuple[int, int]]]]:
     """Read clips, check they share a skeleton, cut them; clips shorter than Nb+1 are skipped."""
-    warn = warn or (lambda msg: print(f"WARNING {msg}", file=sys.stderr))
     if not clip_paths:
         raise InputError(None, None, "expected at least one clip HDF5 file", "found none")
     if length < 1 or blend < 1:
@@ -123,8 +122,8 @@ def build_segments(clip_paths: list[str | os.PathLike], length: int, blend: int,
             raise InputError(p, None, f"expected the skeleton of {first.path} (all clips of a dataset "
                              "must share one skeleton)", "found a different skeleton")
         if clip.n_frames < blend + 1:
-            warn(f"{p}: skipped, {clip.n_frames} frames is too short for one segment "
-                 f"(L={length}, Nb={blend})")
+            print(f"WARNING {p}: skipped, {clip.n_frames} frames is too short for one segment "
+                  f"(L={length}, Nb={blend})", file=sys.stderr)
             continue
         clips.append(clip)
         cuts.append(cut(clip.n_frames, length))
