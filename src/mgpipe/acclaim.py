@@ -113,6 +113,11 @@ class Motion:
     def n_frames(self) -> int:
         return int(self.channels.shape[0])
 
+    @property
+    def column_index(self) -> dict[tuple[str, str], int]:
+        """(bone, dof) → column of ``channels``."""
+        return {(b, d): k for k, (b, d) in enumerate(zip(self.channel_bones, self.channel_dofs))}
+
     def bone_channels(self, bone: str) -> np.ndarray:
         """(frames × dofs) values of one bone, columns in the bone's dof order."""
         idx = [k for k, b in enumerate(self.channel_bones) if b == bone]
@@ -450,13 +455,15 @@ def _parse_hierarchy(items: list[tuple[int, str]], bones: dict[str, Bone], path:
 # AMC
 
 
-def parse_amc(path: str | os.PathLike, skeleton: Skeleton) -> Motion:
-    """Read an AMC against its skeleton. Values stay in the file's unit (see ``Motion.angle_unit``)."""
+def parse_amc(path: str | os.PathLike, skeleton: Skeleton, careful: bool = False) -> Motion:
+    """Read an AMC against its skeleton. Values stay in the file's unit (see ``Motion.angle_unit``).
+
+    ``careful=True`` skips the column-wise fast path (the line-by-line parser alone: benchmarks).
+    """
     path = str(path)
-    text = _read_text(path, "AMC")
-    lines = text.splitlines()
+    lines = _read_text(path, "AMC").splitlines()
     header, angle_unit, body_start = _amc_header(lines, path)
-    motion = _parse_amc_fast(lines, body_start, skeleton, path)
+    motion = None if careful else _parse_amc_fast(lines, body_start, skeleton, path)
     if motion is None:
         motion = _parse_amc_careful(lines, body_start, skeleton, path)
     motion.angle_unit = angle_unit
@@ -614,12 +621,7 @@ def _parse_amc_careful(lines: list[str], start: int, skeleton: Skeleton, path: s
 
 def parse_amc_baseline(path: str | os.PathLike, skeleton: Skeleton) -> Motion:
     """The straightforward line-by-line parser alone (for benchmarks and cross-checks)."""
-    path = str(path)
-    lines = _read_text(path, "AMC").splitlines()
-    header, angle_unit, start = _amc_header(lines, path)
-    m = _parse_amc_careful(lines, start, skeleton, path)
-    m.angle_unit, m.header, m.path = angle_unit, header, path
-    return m
+    return parse_amc(path, skeleton, careful=True)
 
 
 def format_amc(motion: Motion, decimals: int | None = None) -> bytes:

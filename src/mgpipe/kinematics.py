@@ -88,7 +88,7 @@ def motion_to_pose(skel: Skeleton, motion: Motion, rig: Rig | None = None,
     scale = np.pi / 180.0 if motion.angle_unit == "deg" else 1.0
     local = np.zeros((n, rig.n_joints, 3, 3))
     local[:] = np.eye(3)
-    cols = {(b, d): k for k, (b, d) in enumerate(zip(motion.channel_bones, motion.channel_dofs))}
+    cols = motion.column_index
     root_t = np.zeros((n, 3))
     for k, d in enumerate("xyz"):
         key = (ROOT, "t" + d)
@@ -159,8 +159,7 @@ def pose_to_channels(rig: Rig, motion_template: Motion, root_translation: np.nda
     n = local.shape[0]
     out = np.zeros((n, len(motion_template.channel_bones)))
     index = {name: j for j, name in enumerate(rig.names)}
-    cols = {(b, d): k for k, (b, d) in enumerate(zip(motion_template.channel_bones,
-                                                     motion_template.channel_dofs))}
+    cols = motion_template.column_index
     for k, d in enumerate("xyz"):
         if (ROOT, "t" + d) in cols:
             out[:, cols[(ROOT, "t" + d)]] = root_translation[:, k]
