@@ -38,7 +38,6 @@ class WalkGraph:
     nodes: np.ndarray                     # sorted segment indices
     targets: dict[int, np.ndarray]        # node → successor segment indices (sorted)
     cumulative: dict[int, np.ndarray]     # node → cumulative probabilities (last = 1)
-    fingerprint: str
     path: str = ""
 
     def next_node(self, node: int, u: float) -> int:
@@ -125,7 +124,7 @@ def check_graph(g: nx.DiGraph, segments: Segments, path: str = "<graph>") -> Wal
         cumulative[i] = np.cumsum(w) / w.sum()
         cumulative[i][-1] = 1.0
     return WalkGraph(nodes=np.array(sorted(targets), dtype=np.int64), targets=targets,
-                     cumulative=cumulative, fingerprint=str(fp), path=path)
+                     cumulative=cumulative, path=path)
 
 
 # --------------------------------------------------------------------------------------------
