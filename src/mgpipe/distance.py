@@ -289,7 +289,7 @@ def _iter_blocks(plan: _Plan, rows: int | None, progress: bool | None
             if queue and (len(queue) >= 2 * workers or s is None):
                 (a, b), fut = queue.pop(0)
                 d, r = fut.result()
-                _check_finite(d, a, plan.path)
+                check_finite(d, a, plan.path)
                 if bar:
                     bar.update(b - a)
                 yield a, b, d, r
@@ -297,7 +297,8 @@ def _iter_blocks(plan: _Plan, rows: int | None, progress: bool | None
         bar.close()
 
 
-def _check_finite(d: np.ndarray, a: int, path: str | None = None) -> None:
+def check_finite(d: np.ndarray, a: int, path: str | None = None) -> None:
+    """Raise naming the first non-finite entry of the row block starting at row ``a``."""
     if not np.all(np.isfinite(d)):
         i, j = np.argwhere(~np.isfinite(d))[0]
         raise InputError(path or None, None, "expected finite distances (finite rotations and positions "

@@ -27,6 +27,7 @@ import numpy as np
 
 from .atomic import atomic_path, write_text
 from .errors import InputError
+from .distance import check_finite
 from .segments import Segments
 
 SUCCESSOR_FACTOR = 7.0
@@ -352,11 +353,7 @@ def build_graph(dist: Any, seg: Segments | None = None, *, natural_next: np.ndar
     if successor_factor <= 0 or not np.isfinite(successor_factor):
         raise InputError(None, None, "expected --successor-factor > 0", f"found {successor_factor}")
     for a, b in _row_spans(n):
-        blk = np.asarray(dist[a:b], dtype=float)
-        if not np.all(np.isfinite(blk)):
-            i, j = np.argwhere(~np.isfinite(blk))[0]
-            raise InputError(None, None, "expected finite distances",
-                             f"found {blk[i, j]} at ({a + i}, {j})")
+        check_finite(np.asarray(dist[a:b], dtype=float), a)
     info: dict[str, Any] = {}
     pool = MinimaPool.of(dist, natural_next, self_edges) if local_minima else None
     if isinstance(threshold, str):
