@@ -174,8 +174,14 @@ def write_segments(path: str | os.PathLike, clip_paths: list[str | os.PathLike],
     return read_segments(path)
 
 
-def read_segments(path: str | os.PathLike) -> Segments:
+def read_segments(path: str | os.PathLike, frames: bool = True) -> Segments:
+    """Read a segments file; ``frames=False`` leaves the per-frame arrays empty (T = 0) for stages
+    that need only the nodes (the graph), skipping most of the file's bytes."""
     with open_h5(path, SEGMENTS_FORMAT, "segments", "mgpipe segment") as h5:
+        def frame_data(name: str) -> np.ndarray:
+            ds = h5[name]
+            return ds[()] if frames else np.empty((0,) + ds.shape[1:], dtype=ds.dtype)
+
         a = h5.attrs
         asf = str_scalar(h5["skeleton_asf"])
         template = Motion(channels=np.zeros((0, len(h5["channel_bones"]))),
@@ -189,8 +195,8 @@ def read_segments(path: str | os.PathLike) -> Segments:
                         clip_sha256=_str_list(h5["clip_sha256"]), clip_offset=h5["clip_offset"][()],
                         seg_clip=h5["segment_clip"][()], seg_start=h5["segment_start"][()],
                         seg_stop=h5["segment_stop"][()], joint_names=_str_list(h5["joint_names"]),
-                        parents=h5["parents"][()], root_translation=h5["root_translation"][()],
-                        local_rotations=h5["local_rotations"][()], positions=h5["positions"][()],
+                        parents=h5["parents"][()], root_translation=frame_data("root_translation"),
+                        local_rotations=frame_data("local_rotations"), positions=frame_data("positions"),
                         asf_text=asf, skeleton_sha256=str(a["skeleton_sha256"]),
                         meters_per_unit=float(a["meters_per_unit"]), amc_template=template,
                         fingerprint=str(a["fingerprint"]), path=str(path))

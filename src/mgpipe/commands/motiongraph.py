@@ -67,7 +67,7 @@ def _distances(args: argparse.Namespace) -> int:
 
 
 def _graph(args: argparse.Namespace) -> int:
-    seg = read_segments(args.segments)
+    seg = read_segments(args.segments, frames=False)
     with open_distances(args.distances) as df:
         if df.segments_fingerprint != seg.fingerprint:
             raise InputError(args.distances, None,
