@@ -15,7 +15,8 @@ from .acclaim import Motion, Skeleton, parse_asf_text
 from .atomic import atomic_path
 from .errors import InputError
 from .kinematics import Rig
-from .store import Clip, _dataset, _str_list, _strings, open_h5, read_clip, str_scalar
+from .store import (Clip, _dataset, _str_list, _strings, open_h5, read_amc_layout, read_clip,
+                    str_scalar, write_amc_layout)
 
 SEGMENTS_FORMAT = "mgpipe-segments"
 
@@ -166,10 +167,7 @@ def write_segments(path: str | os.PathLike, clip_paths: list[str | os.PathLike],
             _dataset(h5, "root_translation", np.concatenate([c.root_translation for c in clips]), True)
             _dataset(h5, "local_rotations", np.concatenate([c.local_rotations for c in clips]), True)
             _dataset(h5, "positions", np.concatenate([c.positions for c in clips]), True)
-            _dataset(h5, "channel_bones", _strings(c0.motion.channel_bones))
-            _dataset(h5, "channel_dofs", _strings(c0.motion.channel_dofs))
-            _dataset(h5, "amc_bone_order", _strings(c0.motion.bone_order))
-            _dataset(h5, "amc_header", _strings(c0.motion.header))
+            write_amc_layout(h5, c0.motion)
             _dataset(h5, "skeleton_asf", np.array(c0.skeleton.text, dtype=object))
     return read_segments(path)
 
@@ -184,12 +182,8 @@ def read_segments(path: str | os.PathLike, frames: bool = True) -> Segments:
 
         a = h5.attrs
         asf = str_scalar(h5["skeleton_asf"])
-        template = Motion(channels=np.zeros((0, len(h5["channel_bones"]))),
-                          channel_bones=_str_list(h5["channel_bones"]),
-                          channel_dofs=_str_list(h5["channel_dofs"]),
-                          bone_order=_str_list(h5["amc_bone_order"]),
-                          frame_numbers=np.zeros(0, dtype=np.int64),
-                          angle_unit=str(a["angle_unit"]), header=_str_list(h5["amc_header"]))
+        template = read_amc_layout(h5, channels=np.zeros((0, len(h5["channel_bones"]))),
+                                   frame_numbers=np.zeros(0, dtype=np.int64))
         return Segments(length=int(a["length"]), blend=int(a["blend"]), fps=float(a["fps"]),
                         clip_names=_str_list(h5["clip_names"]), clip_files=_str_list(h5["clip_files"]),
                         clip_sha256=_str_list(h5["clip_sha256"]), clip_offset=h5["clip_offset"][()],

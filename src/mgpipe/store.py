@@ -61,6 +61,23 @@ def _dataset(h5: h5py.Group, name: str, data: np.ndarray, by_frames: bool = Fals
     h5.create_dataset(name, data=data, **kw)
 
 
+def write_amc_layout(h5: h5py.Group, motion: Motion) -> None:
+    """The AMC layout (channel columns, bone order, header) needed to write a motion back."""
+    _dataset(h5, "channel_bones", _strings(motion.channel_bones))
+    _dataset(h5, "channel_dofs", _strings(motion.channel_dofs))
+    _dataset(h5, "amc_bone_order", _strings(motion.bone_order))
+    _dataset(h5, "amc_header", _strings(motion.header))
+
+
+def read_amc_layout(h5: h5py.Group, channels: np.ndarray, frame_numbers: np.ndarray,
+                    path: str = "") -> Motion:
+    """A Motion in the stored layout (``@angle_unit`` of the file) holding the given values."""
+    return Motion(channels=channels, channel_bones=_str_list(h5["channel_bones"]),
+                  channel_dofs=_str_list(h5["channel_dofs"]), bone_order=_str_list(h5["amc_bone_order"]),
+                  frame_numbers=frame_numbers, angle_unit=str(h5.attrs["angle_unit"]),
+                  header=_str_list(h5["amc_header"]), path=path)
+
+
 def write_clip(path: str | os.PathLike, skeleton: Skeleton, motion: Motion, *, fps: float = 120.0,
                name: str | None = None, source_sha256: str | None = None) -> None:
     """Compute FK once and store the clip with its raw channels and the skeleton (atomically)."""
@@ -93,11 +110,8 @@ def write_clip(path: str | os.PathLike, skeleton: Skeleton, motion: Motion, *, f
             _dataset(h5, "root_translation", root_t, by_frames=True)
             _dataset(h5, "local_rotations", local_q, by_frames=True)
             _dataset(h5, "channels", motion.channels, by_frames=True)
-            _dataset(h5, "channel_bones", _strings(motion.channel_bones))
-            _dataset(h5, "channel_dofs", _strings(motion.channel_dofs))
-            _dataset(h5, "amc_bone_order", _strings(motion.bone_order))
+            write_amc_layout(h5, motion)
             _dataset(h5, "frame_numbers", motion.frame_numbers, by_frames=True)
-            _dataset(h5, "amc_header", _strings(motion.header))
             sk = h5.create_group("skeleton", track_order=False)
             sk.attrs["name"] = skeleton.name
             sk.attrs["length_unit"] = skeleton.length_unit
@@ -148,11 +162,8 @@ def read_clip(path: str | os.PathLike) -> Clip:
         a = h5.attrs
         skel = parse_asf_text(str_scalar(h5["skeleton/asf"]), f"{path}:/skeleton/asf")
         skel.path = str(a["source_asf"])
-        motion = Motion(channels=h5["channels"][()], channel_bones=_str_list(h5["channel_bones"]),
-                        channel_dofs=_str_list(h5["channel_dofs"]),
-                        bone_order=_str_list(h5["amc_bone_order"]),
-                        frame_numbers=h5["frame_numbers"][()], angle_unit=str(a["angle_unit"]),
-                        header=_str_list(h5["amc_header"]), path=str(a["source_amc"]))
+        motion = read_amc_layout(h5, channels=h5["channels"][()], frame_numbers=h5["frame_numbers"][()],
+                                 path=str(a["source_amc"]))
         return Clip(name=str(a["name"]), skeleton=skel, motion=motion,
                     positions=h5["positions"][()], root_translation=h5["root_translation"][()],
                     local_rotations=h5["local_rotations"][()], joint_names=_str_list(h5["joint_names"]),
