@@ -22,7 +22,6 @@ the block size, not N². ``write_distances`` streams the blocks straight into th
 
 from __future__ import annotations
 
-import contextlib
 import os
 import sys
 from collections.abc import Callable, Iterator, Mapping
@@ -35,6 +34,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .atomic import atomic_path, check_room, deferred_interrupt
+from .blas import blas_one_thread
 from .blend import root_facing, rot_y
 from .errors import InputError
 from .kinematics import Rig
@@ -332,17 +332,6 @@ class DistancePlan:
             d[:, c0:c1] = dt
         np.maximum(d, 0.0, out=d)  # rounding can dip below zero at d ≈ 0
         return d, None
-
-
-def blas_one_thread():
-    """Keep BLAS to one thread while our own threads split the rows: with both, the cores are
-    oversubscribed (measured 2–6× slower on a 2-core machine). Needs threadpoolctl; without it
-    BLAS keeps its default threads and results are the same, only slower."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return contextlib.nullcontext()
-    return threadpool_limits(1, user_api="blas")
 
 
 def default_threads() -> int:

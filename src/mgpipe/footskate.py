@@ -26,8 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from .blas import blas_one_thread
 from .contacts import clip_contacts, paint, runs, tidy, walk_contacts
-from .ik import chain_pose, euler_quats, find_legs, leg_reach, quat_to_matrix, solve_leg
+from .ik import chain_pose, euler_quats, find_legs, leg_matrices, leg_reach, solve_leg
 from .kinematics import Rig
 
 SCOPES = ("seams", "all")
@@ -294,6 +295,41 @@ def cleanup(
     """
     if scope not in SCOPES:
         raise ValueError(f"scope must be one of {SCOPES}, got {scope!r}")
+    with blas_one_thread():
+        return _cleanup(
+            rig,
+            limits,
+            root_translation,
+            local_rotations,
+            contacts,
+            fps,
+            blended,
+            scope,
+            ease_seconds,
+            meters_per_unit,
+            radius,
+            max_lower,
+            knee_sigma,
+            floor,
+        )
+
+
+def _cleanup(
+    rig,
+    limits,
+    root_translation,
+    local_rotations,
+    contacts,
+    fps,
+    blended,
+    scope,
+    ease_seconds,
+    meters_per_unit,
+    radius,
+    max_lower,
+    knee_sigma,
+    floor,
+):
     n = local_rotations.shape[0]
     out = local_rotations.copy()
     report = CleanupReport(
@@ -315,8 +351,7 @@ def cleanup(
     for f, leg in enumerate(legs):
         heel, toe = in_scope(contacts[:, f, 0], contacts[:, f, 1], near, ease)
         report.pinned[:, f, 0], report.pinned[:, f, 1] = heel, toe
-        joints = sorted(set(leg.chain) | {leg.femur, leg.tibia, leg.foot})
-        m = {j: quat_to_matrix(out[:, j]) for j in joints}
+        m = leg_matrices(rig, leg, {j: out[:, j] for j in range(out.shape[1])})
         pose = chain_pose(rig, leg, root_translation, m)
         plans.append(plan_contacts(pose["p_ankle"], pose["p_ball"], heel, toe, ease, radius, floor))
         poses.append(pose)
@@ -426,7 +461,7 @@ def _solve(
         p_hip = pose["p_hip"][rows].copy()
         if drop is not None:
             p_hip[:, 1] -= drop[rows]
-        hip = {"g_hip": pose["g_hip"][rows], "p_hip": p_hip, "g_femur": pose["g_femur"][rows]}
+        hip = {"p_hip": p_hip} | {k: pose[k][rows] for k in ("g_hip", "g_femur", "r_tibia")}
     return solve_leg(
         rig,
         leg,
