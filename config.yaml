@@ -54,10 +54,11 @@ synthesis:
   frames: 2400          # 20 s at 120 fps
   seed: 0
   foot_cleanup: true    # pin planted feet (two-bone leg IK on the skeleton's own dofs)
+  transition: blend     # or inertialize: the new segment plus the old one's decaying offset
 
 # Parameter studies: `snakemake -c2 results/studies/{study}/summary.tsv` (or: studies). A grid
 # over any of segment.length, segment.blend, graph.threshold, graph.contact_aware, synthesis.seed,
-# synthesis.foot_cleanup;
+# synthesis.foot_cleanup, synthesis.transition;
 # other values come
 # from above. The two below measure the report's two observations on the embedded walks.
 studies:

@@ -1,7 +1,8 @@
 """Before/after footskate cleanup, per dataset and seed, measured with ``mgpipe metrics``.
 
 Run: python benchmarks/footskate_table.py [--datasets walk,walker_fwd3,…] [--seeds 0,1,2,3,4]
-     [--frames 7200] [--variants off,seams,all] [--contact-aware off,on] [--work DIR]
+     [--frames 7200] [--variants off,seams,all] [--contact-aware off,on]
+     [--transitions blend,inertialize] [--work DIR]
 
 For each dataset the pipeline's stages run through the library (convert, segment, distances,
 graph; cached in ``--work``), then per seed and variant a walk of ``--frames`` frames is
@@ -16,6 +17,7 @@ dataset's clips. Columns (ratios: output / sources):
   knee          largest knee-angle speed (tibia dof) / the largest over the sources
   ground cm     lowest planted point of the output minus the sources' lowest planted point
   changed       share of output frames the cleanup rewrote, and the cleanup's time
+  blended       share of output frames in a transition window (blend or inertialization)
 
 Targets (issue 12): planted/med ≤ 0.5, acc999 ≤ 1.2, step ≤ 1.2, knee ≤ 1.0, ground ≥ 0.
 Needs ../shared/data for all but ``walk`` (the embedded data/walk).
@@ -125,14 +127,15 @@ def main() -> int:
     ap.add_argument("--frames", type=int, default=7200)
     ap.add_argument("--variants", default="off,seams,all")
     ap.add_argument("--contact-aware", default="off")
+    ap.add_argument("--transitions", default="blend", help="blend, inertialize or both")
     ap.add_argument("--work", default=str(REPO / "results" / "footskate_table"))
     args = ap.parse_args()
     work = Path(args.work)
     seeds = [int(s) for s in args.seeds.split(",")]
     print(
-        f"{'dataset':17s}{'graph':>8s}{'seed':>5s}{'cleanup':>8s}{'skate/med':>10s}"
+        f"{'dataset':17s}{'graph':>8s}{'seed':>5s}{'trans':>7s}{'cleanup':>8s}{'skate/med':>10s}"
         f"{'planted/med':>12s}{'acc999':>8s}{'step':>6s}{'knee':>6s}{'ground cm':>10s}"
-        f"{'changed':>9s}{'time s':>8s}",
+        f"{'changed':>9s}{'blended':>9s}{'time s':>8s}",
         flush=True,
     )
     for name in args.datasets.split(","):
@@ -149,9 +152,10 @@ def main() -> int:
             idx = contact_points(rig.names, rig.parents)
             floor = source_floor(seg.positions, seg.contacts, idx)
             src = None
-            for seed in seeds:
+            runs = [(s, t) for s in seeds for t in args.transitions.split(",")]
+            for seed, tr in runs:
                 walk = plan_walk(graph, seg, args.frames, seed)
-                synth = assemble(seg, walk)
+                synth = assemble(seg, walk, transition=tr)
                 labels = walk_labels(seg, walk)
                 for variant in args.variants.split(","):
                     t0 = time.perf_counter()
@@ -172,7 +176,7 @@ def main() -> int:
                         s2 = dataclasses.replace(synth, local_rotations=q, root_translation=rt)
                         frac = rep.changed.mean()
                     dt = time.perf_counter() - t0
-                    d = work / name / f"out_{ca}_{seed}_{variant}"
+                    d = work / name / f"out_{ca}_{seed}_{tr}_{variant}"
                     d.mkdir(exist_ok=True)
                     write_outputs(d / "out.amc", seg, s2, path_tsv=d / "path.tsv", cleanup=rep)
                     r = evaluate(d / "out.amc", asf, amcs, path=d / "path.tsv", fps=seg.fps)
@@ -185,10 +189,10 @@ def main() -> int:
                     o, med = r["output"], r["ratios_median"]
                     print(
                         f"{name:17s}{'contact' if ca == 'on' else 'plain':>8s}{seed:>5d}"
-                        f"{variant:>8s}{med['skating']:>10.2f}{med['skating_planted']:>12.2f}"
+                        f"{tr[:5]:>7s}{variant:>8s}{med['skating']:>10.2f}{med['skating_planted']:>12.2f}"
                         f"{r['ratios']['accel_p999']:>8.2f}{r['ratios']['root_step_max']:>6.2f}"
                         f"{knee / src['knee']:>6.2f}{(low - src['ground']) * 100:>10.1f}"
-                        f"{frac:>9.0%}{dt:>8.2f}",
+                        f"{frac:>9.0%}{synth.blended.mean():>9.1%}{dt:>8.2f}",
                         flush=True,
                     )
                     _ = o

@@ -12,6 +12,8 @@ from mgpipe.blend import (
     align,
     blend,
     blend_weights,
+    decay_quintic,
+    inertialize,
     quat_mul,
     root_facing,
     root_global,
@@ -167,3 +169,45 @@ def test_root_frame_yaw_matches_scipy():
     c = Rotation.from_euler("xyz", [10, -20, 30], degrees=True).as_matrix()
     q = yaw_in_root_frame(0.7, c)
     np.testing.assert_allclose(Rotation.from_quat(q).as_matrix(), c.T @ rot_y(0.7) @ c, atol=1e-12)
+
+
+# ---- inertialization ----------------------------------------------------------------------------
+
+
+def test_decay_quintic_starts_with_the_offset_and_its_velocity_and_ends_at_rest():
+    nb = 41  # fine steps: the discrete differences approach the derivatives
+    x0, v0 = np.array([2.0, -1.0]), np.array([0.05, 0.1])
+    x = decay_quintic(x0, v0, nb)
+    assert x.shape == (nb, 2)
+    assert np.array_equal(x[0], x0) and np.array_equal(x[-1], np.zeros(2))
+    assert np.allclose(x[1] - x[0], v0, atol=0.01)  # (x(1) − x(0)) = v0 + O(1/T²) per frame
+    # zero velocity and acceleration at the end: the last step is x'''(T)/6 = 10·x0/T³ + 4·v0/T²
+    # (a linear decay's would be x0/T = 0.05)
+    t1 = nb - 1
+    assert np.all(np.abs(x[-1] - x[-2]) <= 1.1 * (10 * np.abs(x0) / t1**3 + 4 * np.abs(v0) / t1**2))
+    assert np.array_equal(decay_quintic(np.zeros(3), np.zeros(3), 7), np.zeros((7, 3)))
+
+
+def test_inertialize_switches_at_the_first_frame_and_lands_on_the_incoming_motion():
+    nb, j = 10, 4
+    rng = np.random.default_rng(3)
+    qa = Rotation.random(nb * j, random_state=1).as_quat().reshape(nb, j, 4)
+    # the incoming motion: the outgoing one turned by a small offset, so the offset is known
+    off = Rotation.from_rotvec(rng.normal(scale=0.2, size=(j, 3)))
+    qb = np.stack(
+        [(off.inv() * Rotation.from_quat(qa[k])).as_quat() for k in range(nb)]
+    )  # b_k = off⁻¹ ⊗ a_k: a constant offset (zero offset velocity)
+    ta = rng.normal(size=(nb, 3))
+    tb = ta + [0.0, 0.05, 0.0]
+    t, q = inertialize(ta, qa, tb, qb)
+    assert np.allclose(t[0], ta[0]) and np.array_equal(t[-1], tb[-1])
+    same = np.abs(np.sum(q[0] * qa[0], axis=-1))
+    assert np.allclose(same, 1.0)  # frame 0 is the outgoing pose
+    assert np.array_equal(q[-1], qb[-1])  # the last is the incoming one
+    # the offset shrinks monotonically (a constant offset, no velocity to carry)
+    angle = [
+        (Rotation.from_quat(q[k]) * Rotation.from_quat(qb[k]).inv()).magnitude().max()
+        for k in range(nb)
+    ]
+    assert all(a >= b - 1e-12 for a, b in zip(angle, angle[1:]))
+    assert angle[0] == pytest.approx(off.magnitude().max())

@@ -641,3 +641,42 @@ def test_odd_windows_overlapping_or_tiny_blends(tmp_path, tiny, length, nb):
     src = np.linalg.norm(np.diff(seg.root_translation[:, [0, 2]], axis=0), axis=1)
     clip_edge = np.isin(np.arange(1, seg.root_translation.shape[0]), seg.clip_offset)
     assert step.max() <= 3 * src[~clip_edge].max()  # aligned: no jumps on the ground
+
+
+def test_inertialize_changes_only_the_transition_windows(tiny):
+    """Same walk, other transition method: natural frames are the same bits; the window's first
+    frame is the outgoing motion's in both (w₀ = 0, the switch), the blended ones differ."""
+    tmp, seg, gpath = tiny
+    g = load_graph(gpath, seg)
+    walk = plan_walk(g, seg, 1200, seed=2)
+    soft = assemble(seg, walk)
+    inert = assemble(seg, walk, transition="inertialize")
+    assert np.array_equal(soft.blended, inert.blended) and soft.blended.any()
+    keep = ~soft.blended
+    assert np.array_equal(soft.local_rotations[keep], inert.local_rotations[keep])
+    assert np.array_equal(soft.root_translation[keep], inert.root_translation[keep])
+    mid = soft.blended & np.roll(soft.blended, 1) & np.roll(soft.blended, -1)
+    assert not np.allclose(soft.local_rotations[mid], inert.local_rotations[mid])
+    again = assemble(seg, walk, transition="inertialize")
+    assert np.array_equal(again.local_rotations, inert.local_rotations)  # deterministic
+    with pytest.raises(ValueError, match="transition"):
+        assemble(seg, walk, transition="crossfade")
+
+
+def test_cli_transition_option_is_recorded_and_streams_like_memory(tiny, tmp_path):
+    """``--transition inertialize``: the header says so; the streamed file equals the in-memory
+    synthesis written by ``write_outputs``."""
+    tmp, seg, gpath = tiny
+    out = tmp_path / "i.amc"
+    code = main(
+        ["synthesize", str(gpath), str(seg.path), "-o", str(out), "--frames", "900"]
+        + ["--seed", "4", "--transition", "inertialize", "--foot-cleanup", "off"]
+    )
+    assert code == 0
+    assert "transition=inertialize" in out.read_text().splitlines()[1]
+    g = load_graph(gpath, seg)
+    s = synthesize(g, seg, 900, seed=4, transition="inertialize")
+    mem = tmp_path / "m.amc"
+    write_outputs(mem, seg, s)
+    body = lambda p: p.read_text().split(":DEGREES", 1)[1]  # noqa: E731
+    assert body(out) == body(mem)

@@ -26,7 +26,7 @@ def base_config(**over) -> dict:
         "fps": 120,
         "segment": {"length": 30, "blend": 10},
         "graph": {"threshold": "auto", "prune": True, "contact_aware": False},
-        "synthesis": {"frames": 2400, "seed": 0, "foot_cleanup": True},
+        "synthesis": {"frames": 2400, "seed": 0, "foot_cleanup": True, "transition": "blend"},
         "studies": {},
     }
     cfg.update(over)
@@ -193,9 +193,9 @@ def test_study_points_nest_parameters_in_pipeline_order() -> None:
     assert study.dataset == "walk" and study.varied == ["synthesis_seed", "segment_blend"]
     assert list(study.points.instance_patterns) == [
         "segment_length~30/segment_blend~5/graph_threshold~auto/graph_contact_aware~False/"
-        "synthesis_foot_cleanup~True/synthesis_seed~0",
+        "synthesis_foot_cleanup~True/synthesis_transition~blend/synthesis_seed~0",
         "segment_length~30/segment_blend~5/graph_threshold~auto/graph_contact_aware~False/"
-        "synthesis_foot_cleanup~True/synthesis_seed~1",
+        "synthesis_foot_cleanup~True/synthesis_transition~blend/synthesis_seed~1",
     ]
     assert STAGE_DIRS["segments"] == "segment_length~{segment_length}/segment_blend~{segment_blend}"
     assert COLUMNS[-1] == "synthesis_seed"

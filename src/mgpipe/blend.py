@@ -170,3 +170,55 @@ def blend(
     t = (1.0 - w)[:, None] * a_translation + w[:, None] * b_translation
     q = slerp(a_local, b_local, w[:, None])
     return t, q
+
+
+TRANSITIONS = ("blend", "inertialize")
+
+
+def decay_quintic(x0: np.ndarray, v0: np.ndarray, nb: int) -> np.ndarray:
+    """(Nb, …) an offset decaying from ``x0`` with velocity ``v0`` (per frame) at frame 0 to
+    zero, with zero velocity and acceleration, at frame ``Nb − 1`` (a quintic with zero initial
+    acceleration, docs/design.md "Inertialization")."""
+    if nb <= 1:
+        return np.zeros((nb,) + np.shape(x0))
+    t1 = float(nb - 1)
+    a = -(6.0 * v0 * t1 + 12.0 * x0) / (2.0 * t1**5)
+    b = (16.0 * v0 * t1 + 30.0 * x0) / (2.0 * t1**4)
+    c = -(12.0 * v0 * t1 + 20.0 * x0) / (2.0 * t1**3)
+    t = np.arange(nb, dtype=float).reshape((nb,) + (1,) * np.ndim(x0))
+    out = x0 + t * (v0 + t * t * (c + t * (b + t * a)))
+    out[-1] = 0.0  # exact: the window's last frame is the incoming segment's
+    return out
+
+
+def inertialize(
+    a_translation: np.ndarray,
+    a_local: np.ndarray,
+    b_translation: np.ndarray,
+    b_local: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Inertialization across a transition: the incoming motion (``b_*``, (Nb,3) and (Nb,J,4))
+    from the window's first frame on, plus the offset from the outgoing one (``a_*``) there,
+    decaying to zero over the window (``decay_quintic``) from the offset's value and velocity at
+    the switch. So frame 0 is the outgoing pose moving at the outgoing speed, the last frame is
+    the incoming one; only the outgoing window's first two frames are used. Rotations: the
+    offset ``a ⊗ b⁻¹`` per joint as a rotation vector, each component decayed."""
+    nb = a_translation.shape[0]
+    if nb < 2:
+        return b_translation.copy(), b_local.copy()
+    t = b_translation + decay_quintic(
+        a_translation[0] - b_translation[0],
+        (a_translation[1] - a_translation[0]) - (b_translation[1] - b_translation[0]),
+        nb,
+    )
+    conj = np.array([-1.0, -1.0, -1.0, 1.0])
+    off = quat_mul(a_local[:2], b_local[:2] * conj)  # (2, J, 4): a = off ⊗ b
+    off = np.where(off[..., 3:] < 0, -off, off)  # the short way round
+    r = Rotation.from_quat(off.reshape(-1, 4)).as_rotvec().reshape(off.shape[:-1] + (3,))
+    decayed = decay_quintic(r[0], r[1] - r[0], nb)  # (Nb, J, 3)
+    q_off = (
+        Rotation.from_rotvec(decayed.reshape(-1, 3)).as_quat().reshape(decayed.shape[:-1] + (4,))
+    )
+    q = quat_mul(q_off, b_local)
+    q[-1] = b_local[-1]
+    return t, q

@@ -19,6 +19,7 @@ import dataclasses
 import os
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import networkx as nx
@@ -28,7 +29,7 @@ from scipy.spatial.transform import Rotation
 from . import __version__
 from .acclaim import Motion, format_amc_frames, format_amc_head
 from .atomic import atomic_path, check_room, disk_full, disk_full_error
-from .blend import GroundTransform, align, blend, blend_weights
+from .blend import TRANSITIONS, GroundTransform, align, blend, blend_weights, inertialize
 from .errors import InputError
 from .graph import read_graph
 from .kinematics import Rig, Unwrap, pose_to_channels, quats_to_angles
@@ -401,19 +402,24 @@ def assemble_chunks(
     chunk: int = CHUNK_FRAMES,
     on_steps: Callable[[Steps], None] | None = None,
     start: GroundTransform = IDENTITY,
+    transition: str = "blend",
 ) -> Iterator[Frames]:
     """Source slices under their ground transforms, blended over Nb frames at each transition,
     yielded as chunks of the first ``n_frames`` output frames, in order (each final).
 
     ``hard_cut`` replaces the blend by a cut to the aligned new segment (weights all 1) — the
-    baseline the quality metrics must tell apart. ``on_steps`` sees every batch of steps (with
-    ``output_stop`` filled in) as it is used. ``start`` places the first run (identity: the
-    source's own placement; path following puts it on the path). Memory: a buffer of about
-    ``chunk`` frames plus the longest run (a clip), whatever ``n_frames`` is.
+    baseline the quality metrics must tell apart. ``transition="inertialize"`` replaces it by
+    ``blend.inertialize`` (the incoming motion plus a decaying offset). ``on_steps`` sees every
+    batch of steps (with ``output_stop`` filled in) as it is used. ``start`` places the first run
+    (identity: the source's own placement; path following puts it on the path). Memory: a buffer
+    of about ``chunk`` frames plus the longest run (a clip), whatever ``n_frames`` is.
     """
     rig = rig or segments.rig
     c_root = rig.axes[0]
     nb = segments.blend
+    if transition not in TRANSITIONS:
+        raise ValueError(f"transition must be one of {TRANSITIONS}, got {transition!r}")
+    inertial = transition == "inertialize" and not hard_cut
     w = np.ones(nb) if hard_cut else blend_weights(nb)
     rt, lq = segments.root_translation, segments.local_rotations
     j = lq.shape[1]
@@ -477,8 +483,9 @@ def assemble_chunks(
         buf_q[i : i + n, 0] = q_root
         buf_b[i + nb : i + n] = False
         if r > 0:
-            buf_t[i : i + nb], buf_q[i : i + nb] = blend(
-                prev_t, prev_q, buf_t[i : i + nb], buf_q[i : i + nb], w
+            mix = inertialize if inertial else partial(blend, weights=w)
+            buf_t[i : i + nb], buf_q[i : i + nb] = mix(
+                prev_t, prev_q, buf_t[i : i + nb], buf_q[i : i + nb]
             )
             buf_b[i : i + nb] = True
         else:
@@ -492,13 +499,24 @@ def assemble_chunks(
 
 
 def assemble(
-    segments: Segments, walk: Walk, *, hard_cut: bool = False, rig: Rig | None = None
+    segments: Segments,
+    walk: Walk,
+    *,
+    hard_cut: bool = False,
+    rig: Rig | None = None,
+    transition: str = "blend",
 ) -> Synthesis:
     """The whole motion of a planned walk in memory (see ``assemble_chunks``)."""
     steps = Steps(walk.nodes, walk.transition, walk.output_start, walk.output_stop.copy(), first=0)
     parts = list(
         assemble_chunks(
-            segments, [steps], walk.n_frames, hard_cut=hard_cut, rig=rig, start=walk.start
+            segments,
+            [steps],
+            walk.n_frames,
+            hard_cut=hard_cut,
+            rig=rig,
+            start=walk.start,
+            transition=transition,
         )
     )
     return Synthesis(
@@ -518,11 +536,13 @@ def synthesize(
     *,
     hard_cut: bool = False,
     foot_cleanup: str | None = None,
+    transition: str = "blend",
 ) -> Synthesis:
     """Plan the walk and assemble the motion (same inputs and seed ⇒ identical arrays);
-    ``foot_cleanup``: the footskate cleanup's scope (``"all"``, ``"seams"``) or None (off)."""
+    ``foot_cleanup``: the footskate cleanup's scope (``"all"``, ``"seams"``) or None (off);
+    ``transition``: ``"blend"`` (the report's) or ``"inertialize"``."""
     walk = plan_walk(graph, segments, n_frames, seed, start)
-    synth = assemble(segments, walk, hard_cut=hard_cut)
+    synth = assemble(segments, walk, hard_cut=hard_cut, transition=transition)
     return synth if foot_cleanup is None else clean_synthesis(segments, synth, foot_cleanup)
 
 
@@ -942,11 +962,13 @@ def write_synthesis(
     chunk: int = CHUNK_FRAMES,
     batch: int = STEP_BATCH,
     foot_cleanup: str | None = None,
+    transition: str = "blend",
 ) -> Written:
     """Walk, assemble and write the motion (and ``path.tsv``) chunk by chunk: memory does not
     grow with ``n_frames``. A request the disk cannot hold is refused after the first chunk
     (an estimate from its bytes per frame); a failure leaves no output (atomic).
-    ``foot_cleanup``: the footskate cleanup's scope (``"all"``, ``"seams"``) or None (off)."""
+    ``foot_cleanup``: the footskate cleanup's scope (``"all"``, ``"seams"``) or None (off);
+    ``transition``: ``"blend"`` (the report's) or ``"inertialize"``."""
     MotionWriter(segments, fmt, n_frames)  # an unknown format fails before any work
     done = Written(n_frames=n_frames)
     seen: list[Steps] = []
@@ -965,7 +987,13 @@ def write_synthesis(
 
     batches = walk_steps(graph, segments, n_frames, seed, start, batch)
     chunks = assemble_chunks(
-        segments, batches, n_frames, hard_cut=hard_cut, chunk=chunk, on_steps=on_steps
+        segments,
+        batches,
+        n_frames,
+        hard_cut=hard_cut,
+        chunk=chunk,
+        on_steps=on_steps,
+        transition=transition,
     )
     if foot_cleanup is not None:
         chunks = _counted(cleaned_chunks(chunks, segments, label_steps, foot_cleanup), done)

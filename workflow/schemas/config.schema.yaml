@@ -185,6 +185,13 @@ properties:
           docs/formats.md); false writes the blended motion as it is
         type: boolean
         default: true
+      transition:
+        description: >
+          how a transition is smoothed over its Nb frames: the report's sinusoidal blend, or
+          inertialization (the new segment plus the old one's offset at the switch, decaying;
+          docs/design.md)
+        enum: [blend, inertialize]
+        default: blend
   studies:
     description: parameter studies, run with `snakemake -c2 results/studies/{study}/summary.tsv`
     type: object
@@ -209,6 +216,7 @@ properties:
             graph.contact_aware: {type: array, minItems: 1, uniqueItems: true, items: {type: boolean}}
             synthesis.seed: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
             synthesis.foot_cleanup: {type: array, minItems: 1, uniqueItems: true, items: {type: boolean}}
+            synthesis.transition: {type: array, minItems: 1, uniqueItems: true, items: {enum: [blend, inertialize]}}
   paths:
     description: >
       paths to follow (docs/follow.md), name → a path on the ground in metres (x right, z forward

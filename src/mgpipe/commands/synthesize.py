@@ -44,6 +44,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="no blending: cut to the aligned segment (a baseline for 'mgpipe metrics')",
     )
     parser.add_argument(
+        "--transition",
+        choices=["blend", "inertialize"],
+        default="blend",
+        help="how a transition is smoothed: the report's sinusoidal blend (default) or "
+        "inertialization (the new segment plus the old one's offset, decaying over the window)",
+    )
+    parser.add_argument(
         "--foot-cleanup",
         choices=["all", "seams", "off"],
         default="all",
@@ -136,7 +143,7 @@ def _synthesize(args: argparse.Namespace) -> int:
         return (
             f"frames={args.frames} seed={args.seed} start={w.start} "
             f"segments={seg.fingerprint}{' hard-cut' if args.hard_cut else ''} "
-            f"foot-cleanup={args.foot_cleanup}"
+            f"{_transition_note(args)}foot-cleanup={args.foot_cleanup}"
         )
 
     w = write_synthesis(
@@ -151,6 +158,7 @@ def _synthesize(args: argparse.Namespace) -> int:
         path_tsv=args.path,
         note=note,
         foot_cleanup=None if args.foot_cleanup == "off" else args.foot_cleanup,
+        transition=args.transition,
     )
     print(
         f"{args.output}: {w.n_frames} frames ({w.n_frames / seg.fps:.1f} s), {w.segments} "
@@ -158,6 +166,12 @@ def _synthesize(args: argparse.Namespace) -> int:
         "cleaned (feet pinned)"
     )
     return 0
+
+
+def _transition_note(args: argparse.Namespace) -> str:
+    """The header's word for a transition method other than the report's (none for it, so the
+    report's outputs keep their bytes)."""
+    return "" if args.transition == "blend" else f"transition={args.transition} "
 
 
 def _follow(args: argparse.Namespace, fmt: str) -> int:
@@ -184,14 +198,15 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
     t0 = time.perf_counter()
     walk, stats = plan_follow(graph, seg, path, params, max_frames=args.frames, start=args.start)
     took = time.perf_counter() - t0
-    synth = assemble(seg, walk, hard_cut=args.hard_cut)
+    synth = assemble(seg, walk, hard_cut=args.hard_cut, transition=args.transition)
     if args.foot_cleanup != "off":
         synth = clean_synthesis(seg, synth, args.foot_cleanup)
     note = (
         f"follow={path.describe()} horizon={params.horizon:g} commit={params.commit:g} "
         f"transition_cost={params.transition_cost:g} frames={args.frames} "
         f"start={int(walk.nodes[0])} segments={seg.fingerprint}"
-        f"{' hard-cut' if args.hard_cut else ''} foot-cleanup={args.foot_cleanup}"
+        f"{' hard-cut' if args.hard_cut else ''} {_transition_note(args)}"
+        f"foot-cleanup={args.foot_cleanup}"
     )
     write_outputs(args.output, seg, synth, fmt=fmt, path_tsv=args.path, note=note)
     used = walk.output_start < walk.n_frames

@@ -61,9 +61,12 @@ def check_paths(config: Mapping[str, Any]) -> None:
 
 def follow_options(config: Mapping[str, Any], **override: Any) -> dict[str, Any]:
     """``mgpipe synthesize --follow``'s options: the search settings (config ``follow:``, grid
-    values over it) and the footskate cleanup, as for a random walk (``synthesis.foot_cleanup``)."""
+    values over it), the footskate cleanup and the transition method, as for a random walk
+    (``synthesis.foot_cleanup``, ``synthesis.transition``)."""
     out = {k: config["follow"][k] for k in FOLLOW_KEYS}
     out["foot_cleanup"] = "all" if config["synthesis"]["foot_cleanup"] else "off"
+    if config["synthesis"]["transition"] != "blend":  # the default: no option (same commands)
+        out["transition"] = config["synthesis"]["transition"]
     out.update({k: v for k, v in override.items() if v is not None})
     return out
 

@@ -18,6 +18,7 @@ STUDY_PARAMS = {
     "graph.threshold": "graph_threshold",
     "graph.contact_aware": "graph_contact_aware",
     "synthesis.foot_cleanup": "synthesis_foot_cleanup",
+    "synthesis.transition": "synthesis_transition",
     "synthesis.seed": "synthesis_seed",
 }
 #: The column names, in order (what summary tables lead with).
