@@ -109,16 +109,16 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 def in_rest_axes(c: np.ndarray, m: np.ndarray) -> np.ndarray:
     """``C·M·Cᵀ`` over (K,3,3) for one constant ``C`` (a bone's ASF axes): its local rotation
-    in the parent's rest frame. ``M·Cᵀ`` as one (3K,3)·(3,3) product: 4× faster than the two
-    batched products."""
+    in the parent's rest frame. ``M·Cᵀ`` as one (3K,3)·(3,3) product: 2.3× faster than the two
+    batched products (one BLAS thread, 7,000 frames)."""
     if np.array_equal(c, np.eye(3)):
         return m
     return np.matmul(c, (m.reshape(-1, 3) @ c.T).reshape(m.shape))
 
 
 def rotate(g: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``G·v`` for rotations (K,3,3) and one vector (3,) (as one matrix–vector product: 8×
-    faster than the batched form)."""
+    """``G·v`` for rotations (K,3,3) and one vector (3,) (as one matrix–vector product: 2.6–5×
+    faster than ``einsum``)."""
     return g.reshape(-1, 3) @ v if g.ndim == 2 else (g.reshape(-1, 3) @ v).reshape(g.shape[:-1])
 
 
