@@ -28,7 +28,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from .blas import blas_one_thread
 from .contacts import clip_contacts, paint, runs, tidy, walk_contacts
-from .ik import chain_pose, euler_quats, find_legs, leg_matrices, leg_reach, solve_leg
+from .ik import Leg, chain_pose, euler_quats, find_legs, leg_matrices, leg_reach, solve_leg
 from .kinematics import Rig
 
 SCOPES = ("seams", "all")
@@ -295,43 +295,64 @@ def cleanup(
     """
     if scope not in SCOPES:
         raise ValueError(f"scope must be one of {SCOPES}, got {scope!r}")
+    legs = find_legs(rig)
+    cols = {} if legs is None else {j: local_rotations[:, j] for j in leg_joints(legs)}
+    new, root, report = clean_columns(
+        rig, limits, root_translation, cols, local_rotations.shape[0], contacts, fps,
+        blended=blended, scope=scope, ease_seconds=ease_seconds, meters_per_unit=meters_per_unit,
+        radius=radius, max_lower=max_lower, knee_sigma=knee_sigma, floor=floor,
+    )  # fmt: skip
+    out = local_rotations.copy()
+    for j, q in new.items():
+        out[:, j] = q
+    return out, root, report
+
+
+def leg_joints(legs: list[Leg]) -> list[int]:
+    """Every joint whose rotation the cleanup reads: the legs' chains from the root, femur,
+    tibia and foot."""
+    return sorted({j for leg in legs for j in (*leg.chain, leg.femur, leg.tibia, leg.foot)})
+
+
+def clean_columns(
+    rig: Rig,
+    limits: list[np.ndarray],
+    root_translation: np.ndarray,
+    cols: dict[int, np.ndarray],
+    n: int,
+    contacts: np.ndarray,
+    fps: float,
+    **options,
+) -> tuple[dict[int, np.ndarray], np.ndarray, CleanupReport]:
+    """``cleanup`` on the joints it reads only (``cols``: joint → (N,4) local rotations, the
+    ``leg_joints``), without copying the rest of the pose: the new (N,4) rotations of the joints
+    it rewrites (femur, tibia, foot), the root translation and the report."""
+    scope = options.get("scope", "seams")
+    if scope not in SCOPES:
+        raise ValueError(f"scope must be one of {SCOPES}, got {scope!r}")
     with blas_one_thread():
-        return _cleanup(
-            rig,
-            limits,
-            root_translation,
-            local_rotations,
-            contacts,
-            fps,
-            blended,
-            scope,
-            ease_seconds,
-            meters_per_unit,
-            radius,
-            max_lower,
-            knee_sigma,
-            floor,
-        )
+        return _cleanup(rig, limits, root_translation, cols, n, contacts, fps, **options)
 
 
 def _cleanup(
     rig,
     limits,
     root_translation,
-    local_rotations,
+    cols,
+    n,
     contacts,
     fps,
-    blended,
-    scope,
-    ease_seconds,
+    *,
+    blended=None,
+    scope="seams",
+    ease_seconds=EASE_SECONDS,
     meters_per_unit,
-    radius,
-    max_lower,
-    knee_sigma,
-    floor,
+    radius=LEASH_M,
+    max_lower=MAX_LOWER_M,
+    knee_sigma=KNEE_SIGMA,
+    floor=None,
 ):
-    n = local_rotations.shape[0]
-    out = local_rotations.copy()
+    new: dict[int, np.ndarray] = {}
     report = CleanupReport(
         changed=np.zeros(n, dtype=bool),
         max_change_deg=np.zeros(n),
@@ -340,7 +361,7 @@ def _cleanup(
     )
     legs = find_legs(rig)
     if legs is None or n == 0:
-        return out, root_translation, report
+        return new, root_translation, report
     ease = int(round(ease_seconds * fps))
     radius, max_lower = radius / meters_per_unit, max_lower / meters_per_unit
     sink = SINK_M / meters_per_unit
@@ -351,7 +372,7 @@ def _cleanup(
     for f, leg in enumerate(legs):
         heel, toe = in_scope(contacts[:, f, 0], contacts[:, f, 1], near, ease)
         report.pinned[:, f, 0], report.pinned[:, f, 1] = heel, toe
-        m = leg_matrices(rig, leg, {j: out[:, j] for j in range(out.shape[1])})
+        m = leg_matrices(rig, leg, cols)
         pose = chain_pose(rig, leg, root_translation, m)
         plans.append(plan_contacts(pose["p_ankle"], pose["p_ball"], heel, toe, ease, radius, floor))
         poses.append(pose)
@@ -416,10 +437,10 @@ def _cleanup(
         report.changed |= lower > 0
     for f, res in enumerate(results):
         if res is not None:
-            rows, new, got = res
-            _write(rig, out, report, rows, new)
+            rows, angles, got = res
+            _write(rig, cols, new, report, rows, angles)
             report.miss[rows, f] = got["miss"]
-    return out, root, report
+    return new, root, report
 
 
 def _lowering(need: np.ndarray, cap: float, ease: int) -> np.ndarray:
@@ -491,17 +512,25 @@ def _smoother(rows: np.ndarray, n: int, sigma: float):
     return smooth
 
 
-def _write(rig: Rig, out: np.ndarray, report: CleanupReport, rows: np.ndarray, new: dict) -> None:
-    """Store new dof angles as quaternions (on the old ones' hemisphere) and record the
-    change."""
-    for j, ang in new.items():
+def _write(
+    rig: Rig,
+    cols: dict[int, np.ndarray],
+    new: dict[int, np.ndarray],
+    report: CleanupReport,
+    rows: np.ndarray,
+    angles: dict[int, np.ndarray],
+) -> None:
+    """Store new dof angles as quaternions (on the old ones' hemisphere) in ``new`` (joint →
+    (N,4), a copy of its ``cols`` column) and record the change."""
+    for j, ang in angles.items():
         q = euler_quats(rig.rot_dofs[j], ang)
-        old = out[rows, j]
+        old = cols[j][rows]
         dot = np.sum(q * old, axis=-1)
         q = np.where((dot < 0)[:, None], -q, q)
         change = 2.0 * np.arccos(np.clip(np.abs(dot), 0.0, 1.0))
         report.max_change_deg[rows] = np.maximum(report.max_change_deg[rows], np.degrees(change))
-        out[rows, j] = q
+        col = new[j] = np.array(cols[j], dtype=float)  # each joint is written once (one leg)
+        col[rows] = q
     report.changed[rows] = True
 
 
@@ -553,7 +582,11 @@ class StreamCleanup:
         self.lowering_reach = 3 * ease + int(np.ceil(4 * sigma)) + 2
         self.base = 0  # output frame held at buffer row 0
         self.emitted = 0
-        self.parts: list[tuple[np.ndarray, ...]] = []
+        self.parts: list[tuple[np.ndarray, ...]] = []  # root, the leg joints' rotations, …
+        legs = find_legs(rig)
+        self.joints = [] if legs is None else leg_joints(legs)
+        self.poses: list[np.ndarray] = []  # whole poses not yet emitted (copied only on output)
+        self.pose_base = 0  # output frame of poses[0][0]
 
     def _buffer(self) -> tuple[np.ndarray, ...]:
         if len(self.parts) > 1:
@@ -561,10 +594,12 @@ class StreamCleanup:
         return self.parts[0]
 
     def push(self, root_translation, local_rotations, blended, labels) -> list[CleanChunk]:
+        local_rotations = np.asarray(local_rotations, dtype=float)
+        self.poses.append(local_rotations)
         self.parts.append(
             (
                 np.asarray(root_translation, dtype=float),
-                np.asarray(local_rotations, dtype=float),
+                local_rotations[:, self.joints],
                 np.asarray(blended, dtype=bool),
                 np.asarray(labels, dtype=bool),
             )
@@ -598,24 +633,43 @@ class StreamCleanup:
             return []
         start = self._window_start(lab_t, self.emitted)
         a = start - self.base
-        q, r, rep = cleanup(
+        new, r, rep = clean_columns(
             *self.args,
             rt[a:],
-            lq[a:],
+            {jj: lq[a:, k] for k, jj in enumerate(self.joints)},
+            rt.shape[0] - a,
             tidy(lab[a:], self.fps),
             self.fps,
             blended=bl[a:],
             **self.kw,
         )
         i, j = self.emitted - start, min(upto, end) - start
+        q = self._poses(self.emitted, self.emitted + j - i)
+        for jj, col in new.items():
+            q[:, jj] = col[i:j]
         out = CleanChunk(
-            self.emitted, r[i:j], q[i:j], rep.changed[i:j], rep.max_change_deg[i:j], bl[a:][i:j]
+            self.emitted, r[i:j], q, rep.changed[i:j], rep.max_change_deg[i:j], bl[a:][i:j]
         )
         self.emitted += j - i
         keep = self._window_start(lab_t, self.emitted) - self.base  # the next window's start
         self.parts = [tuple(x[keep:] for x in (rt, lq, bl, lab))]
         self.base += keep
         return [out]
+
+    def _poses(self, lo: int, hi: int) -> np.ndarray:
+        """A copy of the whole poses of output frames [lo, hi) (lo: the first not emitted); the
+        ones before ``hi`` are dropped."""
+        out, at, keep = [], self.pose_base, []
+        empty = np.zeros((0,) + self.poses[0].shape[1:])
+        for part in self.poses:
+            a, b = max(lo - at, 0), min(hi - at, part.shape[0])
+            if b > a:
+                out.append(part[a:b])
+            if at + part.shape[0] > hi:
+                keep.append(part[max(hi - at, 0) :])
+            at += part.shape[0]
+        self.poses, self.pose_base = keep, hi
+        return np.concatenate(out) if out else empty
 
     def _window_start(self, lab: np.ndarray, frame: int) -> int:
         """Earliest buffered frame a solve of ``frame`` onwards depends on: ``reach`` before it,
