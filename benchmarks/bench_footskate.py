@@ -4,10 +4,10 @@ Run: python benchmarks/bench_footskate.py [--frames 100000] [--seed 0]
 
 (a) ``mgpipe synthesize`` end to end (``synthesis.write_synthesis``: walk, assemble, AMC, path.tsv,
     streamed in chunks) with ``foot_cleanup=None`` against ``"all"`` (the default): the cost the
-    cleanup adds                                                             [target ≤ 50 %]
+    cleanup adds; the two alternate over 5 rounds, fastest of each  [target ≤ 50 %]
 (b) in memory: synthesis (walk + assemble + AMC channels + write) against the batch
     ``footskate.cleanup`` (labels + pins + lowering + leg IK) alone.
-Each timed best-of-3 in the same process, so the ratios hold on a busy machine.
+(b) timed best-of-3; all in the same process, so the ratios hold on a busy machine.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import DATA, best  # noqa: E402  (benchmarks/ is on sys.path when run)
+from common import DATA, best, interleaved  # noqa: E402  (benchmarks/ is on sys.path when run)
 
 from mgpipe.acclaim import write_amc
 from mgpipe.distance import compute_distances
@@ -84,18 +84,17 @@ def measure(name: str, root: Path, asf: str, pattern: str, n: int, seed: int) ->
                 meters_per_unit=seg.meters_per_unit,
             )[2]
 
-        cpu = time.process_time()
-        t_raw = best(
-            lambda: write_synthesis(tmp / "raw.amc", graph, seg, n, seed, path_tsv=tmp / "r.tsv")
+        runs = interleaved(
+            {
+                "raw": lambda: write_synthesis(
+                    tmp / "raw.amc", graph, seg, n, seed, path_tsv=tmp / "r.tsv"
+                ),
+                "all": lambda: write_synthesis(
+                    tmp / "all.amc", graph, seg, n, seed, path_tsv=tmp / "a.tsv", foot_cleanup="all"
+                ),
+            }
         )
-        cpu_raw = (time.process_time() - cpu) / 3
-        cpu = time.process_time()
-        t_all = best(
-            lambda: write_synthesis(
-                tmp / "all.amc", graph, seg, n, seed, path_tsv=tmp / "a.tsv", foot_cleanup="all"
-            )
-        )
-        cpu_all = (time.process_time() - cpu) / 3
+        (t_raw, cpu_raw), (t_all, cpu_all) = runs["raw"], runs["all"]
         print(
             f"{name}: (a) mgpipe synthesize {n} frames: wall {t_raw:.2f} s raw, {t_all:.2f} s with "
             f"the cleanup: +{t_all / t_raw - 1:.0%}; CPU {cpu_raw:.2f} s vs {cpu_all:.2f} s: "

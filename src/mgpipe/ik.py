@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .acclaim import Skeleton
-from .kinematics import Rig, axis_rotation, euler_matrices, full_sequence
+from .kinematics import Rig, euler_matrices, full_sequence
 
 MIN_BEND = np.radians(2.0)  # the knee is never straighter than this (or the source frame)
 SOFT_BAND = np.radians(10.0)  # extension is eased over this band above MIN_BEND
@@ -365,7 +365,7 @@ def solve_leg(
     if knee_filter is not None:
         delta = knee_filter(delta)
     # tibia: M' = M · R_e(Δ), clamped (1-dof: the angle itself)
-    m_t = m[leg.tibia] @ axis_rotation(seq_t[0], delta)
+    m_t = _post_turn(m[leg.tibia], _E[seq_t[0]], delta)
     ang_src = euler_angles(m[leg.tibia], seq_t)
     ang = _clamp(euler_angles(m_t, seq_t), ang_src, limits[leg.tibia])
     m_t = euler_matrices(seq_t, ang)
@@ -396,7 +396,7 @@ def solve_leg(
         if knee_filter is not None:  # smooth in time like the knee itself (no single-frame bend)
             hold = knee_filter(hold)
         bent = np.abs(hold) > 1e-12
-        m_new = m_t[bent] @ axis_rotation(seq_t[0], hold[bent])
+        m_new = _post_turn(m_t[bent], _E[seq_t[0]], hold[bent])
         ang_t[bent] = _clamp(euler_angles(m_new, seq_t), ang_t[bent], limits[leg.tibia])
         m_t = euler_matrices(seq_t, ang_t)
         r_rel = in_rest_axes(c_t, m_t)
@@ -477,8 +477,30 @@ def _foot(
     acs = np.arccos(np.clip((u @ ea) / r, -1.0, 1.0))
     b1, b2 = gam + acs, gam - acs
     beta = np.where(np.abs(_wrap(b1 - src[:, 1])) <= np.abs(_wrap(b2 - src[:, 1])), b1, b2)
-    wv = np.einsum("kij,kj->ki", axis_rotation(seq[1], -beta), v)
+    wv = _turn(v, _E[seq[1]], -beta)
     u_perp = u - ea * (u @ ea)
     w_perp = wv - ea[None] * (wv @ ea)[:, None]
     alpha = np.arctan2(np.cross(u_perp[None], w_perp) @ ea, w_perp @ u_perp)
     return _clamp(np.stack([alpha, beta], axis=1), src, lim)
+
+
+def _turn(v: np.ndarray, axis: int, angle: np.ndarray) -> np.ndarray:
+    """Vectors (K,3) turned by ``angle`` (K,) about a principal axis: ``axis_rotation`` applied
+    without building the (K,3,3) matrices."""
+    c, s = np.cos(angle), np.sin(angle)
+    a, b = (axis + 1) % 3, (axis + 2) % 3
+    out = v.copy()
+    out[:, a] = c * v[:, a] - s * v[:, b]
+    out[:, b] = s * v[:, a] + c * v[:, b]
+    return out
+
+
+def _post_turn(m: np.ndarray, axis: int, angle: np.ndarray) -> np.ndarray:
+    """``M · axis_rotation(axis, angle)`` for (K,3,3) and (K,) without the product (two columns
+    mix)."""
+    c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
+    a, b = (axis + 1) % 3, (axis + 2) % 3
+    out = m.copy()
+    out[:, :, a] = c * m[:, :, a] + s * m[:, :, b]
+    out[:, :, b] = c * m[:, :, b] - s * m[:, :, a]
+    return out
