@@ -3,6 +3,7 @@ hand-written skeleton."""
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 
@@ -81,3 +82,21 @@ def walk_clips(converted) -> list[Path]:
 def walker_fwd3_clips(converted) -> list[Path]:
     """The three walker_fwd3 clips converted to HDF5, once per test session (skips without it)."""
     return converted("walker_fwd3")
+
+
+@pytest.fixture(scope="session")
+def built(tmp_path_factory) -> Path:
+    """The tiny pipeline's files, written once by the ``mgpipe`` command (``hostile``); tests
+    that change files work on a copy (``work``)."""
+    from hostile import build_tiny_pipeline
+
+    return build_tiny_pipeline(tmp_path_factory.mktemp("pipeline") / "p")
+
+
+@pytest.fixture
+def work(built: Path, tmp_path: Path, monkeypatch) -> Path:
+    """A fresh copy of ``built`` as the working directory."""
+    d = tmp_path / "w"
+    shutil.copytree(built, d)
+    monkeypatch.chdir(d)
+    return d

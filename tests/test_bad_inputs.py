@@ -4,7 +4,6 @@ rebuilds them), bad option values, binary or folder path.tsv, closed pipes."""
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -12,7 +11,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from hostile import ERROR_LINE, build_tiny_pipeline, run
+from hostile import ERROR_LINE, run
 
 from mgpipe.store import FORMAT_VERSION
 
@@ -23,19 +22,6 @@ RENDER = ["render", "--segments", "segments.h5", "--distances", "distances.h5"]
 RENDER += ["--graph", "graph.graphml", "--amc", "out.amc", "--path", "path.tsv"]
 RENDER += ["--dataset", "t", "--no-mp4", "--plots-dir", "pl"]
 HEADER = "step\tnode\tclip\tsource_start\tsource_stop\toutput_start\toutput_stop\ttransition\n"
-
-
-@pytest.fixture(scope="module")
-def built(tmp_path_factory) -> Path:
-    return build_tiny_pipeline(tmp_path_factory.mktemp("pipeline") / "p")
-
-
-@pytest.fixture
-def work(built: Path, tmp_path: Path, monkeypatch) -> Path:
-    d = tmp_path / "w"
-    shutil.copytree(built, d)
-    monkeypatch.chdir(d)
-    return d
 
 
 def one_error(capsys, *needles: str) -> str:

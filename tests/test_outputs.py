@@ -16,26 +16,13 @@ import tempfile
 from pathlib import Path
 
 import pytest
-from hostile import ERROR_LINE, build_tiny_pipeline, run
+from hostile import ERROR_LINE, run
 
 SYN = ["synthesize", "graph.graphml", "segments.h5"]
 MET = ["metrics", "out.amc", "--asf", "tiny.asf", "--sources", "w1.amc"]
 RENDER = ["render", "--segments", "segments.h5", "--distances", "distances.h5"]
 RENDER += ["--graph", "graph.graphml", "--amc", "out.amc", "--path", "path.tsv"]
 RENDER += ["--dataset", "t", "--no-mp4"]
-
-
-@pytest.fixture(scope="module")
-def built(tmp_path_factory) -> Path:
-    return build_tiny_pipeline(tmp_path_factory.mktemp("pipeline") / "p")
-
-
-@pytest.fixture
-def work(built: Path, tmp_path: Path, monkeypatch) -> Path:
-    d = tmp_path / "w"
-    shutil.copytree(built, d)
-    monkeypatch.chdir(d)
-    return d
 
 
 def sha(p: Path) -> str:
