@@ -231,6 +231,20 @@ def test_cli_follow_writes_the_motion_and_metrics_measure_it(walk16, tmp_path, c
     assert again["deviation_max_m"] == rep["follow"]["deviation_max_m"]
 
 
+def test_cli_follow_a_finished_path_says_no_warning(walk16, tmp_path, capsys):
+    """line:4 ends where the planned track ends it; the written root falls a few millimetres
+    short (the blends): that is finished, not "the frame cap"."""
+    seg = walk16["seg"]
+    out = tmp_path / "f.amc"
+    assert (
+        main(["synthesize", str(walk16["gpath"]), seg.path, "-o", str(out), "--follow", "line:4"])
+        == 0
+    )
+    assert "WARNING" not in capsys.readouterr().err
+    m = evaluate(out, walk16["root"] / "16.asf", [], follow="line:4")["follow"]
+    assert m["finished"] and m["progress_m"] > 4.0 - 0.02, m
+
+
 def test_cli_follow_unreachable_path_warns_but_writes(walk16, tmp_path, capsys):
     seg = walk16["seg"]
     out = tmp_path / "tight.amc"

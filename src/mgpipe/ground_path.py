@@ -300,6 +300,10 @@ def median_speed(tracks: Sequence[np.ndarray], fps: float) -> float:
     return float(np.median(np.concatenate(v))) if v else float("nan")
 
 
+FINISH_TOLERANCE_M = 0.02  # a path counts as finished this close to its end: the planner stops
+# where its predicted root track ends it, and the blends move the written root by millimetres
+
+
 def follow_metrics(
     path: GroundPath, xz: np.ndarray, fps: float, source_speed: float | None = None
 ) -> dict[str, Any]:
@@ -323,7 +327,7 @@ def follow_metrics(
         "deviation_max_m": float(d.max()),
         "progress_m": float(s[-1]),
         "progress_fraction": float(s[-1] / path.length),
-        "finished": bool(s[-1] >= path.length - 1e-6),
+        "finished": bool(s[-1] >= path.length - FINISH_TOLERANCE_M),
     }
     if source_speed is not None and np.isfinite(source_speed):
         out["source_median_speed_mps"] = float(source_speed)

@@ -233,7 +233,7 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
             f"worst {m['deviation_max_m']:.2f} m (the best motion found is written)",
             file=sys.stderr,
         )
-    if not m["finished"] and args.frames is None:
+    if not (m["finished"] or stats.finished) and args.frames is None:
         print(
             f"WARNING {args.output}: the path is not finished: {m['progress_m']:.1f} of "
             f"{path.length:.1f} m in {m['seconds']:.1f} s (the frame cap without --frames)",
