@@ -241,7 +241,8 @@ def euler_quats(seq: str, angles: np.ndarray) -> np.ndarray:
 def _clamp(angles: np.ndarray, src: np.ndarray, lim: np.ndarray) -> np.ndarray:
     """Keep angles (K, dofs) inside the limits widened to the source values (on the source's
     branch). Soft: within ``LIMIT_BAND`` of a bound values saturate along a tanh (slope 1 at the
-    join), so a solution that runs into a limit bends away smoothly instead of with a kink."""
+    join), so a solution that runs into a limit bends away smoothly instead of with a kink.
+    (Only the values past a soft zone's start are computed: most are inside.)"""
     angles = src + _wrap(angles - src)
     lo = np.minimum(lim[:, 0], src)
     hi = np.maximum(lim[:, 1], src)
@@ -249,13 +250,16 @@ def _clamp(angles: np.ndarray, src: np.ndarray, lim: np.ndarray) -> np.ndarray:
     mid = 0.5 * (lo + hi)
     top = np.maximum(src, np.maximum(hi - LIMIT_BAND, mid))
     bot = np.minimum(src, np.minimum(lo + LIMIT_BAND, mid))
-    up_band, lo_band = hi - top, bot - lo
-    up = top + up_band * np.tanh((angles - top) / np.where(up_band > 0, up_band, 1.0))
-    down = bot - lo_band * np.tanh((bot - angles) / np.where(lo_band > 0, lo_band, 1.0))
-    up = np.where(up_band > 0, up, top)
-    down = np.where(lo_band > 0, down, bot)
-    out = np.where(angles > top, up, np.where(angles < bot, down, angles))
-    return np.where(np.isfinite(out), out, angles)
+    out = angles.copy()
+    for above, edge, bound, sign in ((angles > top, top, hi, 1.0), (angles < bot, bot, lo, -1.0)):
+        if not above.any():
+            continue
+        e, a = edge[above], angles[above]
+        band = sign * (bound[above] - e)
+        soft = e + sign * band * np.tanh(sign * (a - e) / np.where(band > 0, band, 1.0))
+        v = np.where(band > 0, soft, e)
+        out[above] = np.where(np.isfinite(v), v, a)
+    return out
 
 
 def _knee_distance(x: np.ndarray, x_src: np.ndarray, x_min_bend: float, x_soft: float):
