@@ -262,9 +262,9 @@ def test_cli_random_mode_still_needs_frames(walk16, tmp_path, capsys):
 
 
 def test_render_draws_the_path_under_the_trajectory_and_on_the_ground(walk16, tmp_path):
-    import networkx as nx
     from PIL import Image
 
+    from mgpipe.graphml import GraphArrays
     from mgpipe.kinematics import forward_kinematics
     from mgpipe.render import RenderInputs, read_path_table, render_animation
     from mgpipe.render.animation import TARGET
@@ -281,7 +281,7 @@ def test_render_draws_the_path_under_the_trajectory_and_on_the_ground(walk16, tm
         distances=np.zeros((seg.n, seg.n)),
         distance_units="deg",
         metric="joint_angle",
-        graph=nx.DiGraph(),
+        graph=GraphArrays.empty(),
         threshold=1.0,
         removed=np.zeros(0, dtype=np.int64),
         positions=forward_kinematics(seg.rig, synth.root_translation, synth.local_rotations)[0],

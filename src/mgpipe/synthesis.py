@@ -30,7 +30,7 @@ from .acclaim import Motion, format_amc_frames, format_amc_head
 from .atomic import atomic_path, check_room, disk_full, disk_full_error
 from .blend import GroundTransform, align, blend, blend_weights
 from .errors import InputError
-from .graph import read_graph
+from .graphml import GraphArrays, from_networkx, read_graph_arrays
 from .kinematics import Rig, Unwrap, pose_to_channels, quats_to_angles
 from .segments import Segments
 
@@ -145,12 +145,17 @@ class Synthesis:
 
 def load_graph(path: str | os.PathLike, segments: Segments) -> WalkGraph:
     """Read a GraphML motion graph and check it against ``segments`` (clear errors, exit 2)."""
-    return check_graph(read_graph(path), segments, str(path))
+    return check_graph(read_graph_arrays(path), segments, str(path))
 
 
-def check_graph(graph: nx.DiGraph, segments: Segments, path: str = "<graph>") -> WalkGraph:
-    """Validate node ids, node attributes, probabilities, dead ends and the dataset fingerprint."""
-    fp = graph.graph.get("segments_fingerprint")
+def check_graph(
+    graph: GraphArrays | nx.DiGraph, segments: Segments, path: str = "<graph>"
+) -> WalkGraph:
+    """Validate node ids, node attributes, probabilities, dead ends and the dataset fingerprint;
+    the first offending node (in file order) is named. Arrays throughout: a graph of millions of
+    edges is checked in seconds."""
+    g = graph if isinstance(graph, GraphArrays) else from_networkx(graph)
+    fp = g.attrs.get("segments_fingerprint")
     if fp != segments.fingerprint:
         raise InputError(
             path,
@@ -159,59 +164,84 @@ def check_graph(graph: nx.DiGraph, segments: Segments, path: str = "<graph>") ->
             f"(segments_fingerprint {segments.fingerprint})",
             f"found {fp!r}; rebuild it with 'mgpipe distances' and 'mgpipe graph'",
         )
-    if not graph.is_directed():
+    if not g.directed:
         raise InputError(path, None, "expected a directed graph", "found an undirected one")
-    if graph.number_of_nodes() == 0:
+    if g.n_nodes == 0:
         raise InputError(path, None, "expected at least one node", "found an empty graph")
-    index: dict[object, int] = {}
-    for key, attrs in graph.nodes(data=True):
-        try:
-            i = int(key)
-        except (TypeError, ValueError):
-            raise InputError(
-                path, None, "expected node ids that are segment indices", f"found {key!r}"
-            ) from None
-        if not 0 <= i < segments.n or str(i) != str(key):
-            raise InputError(path, None, f"expected node ids 0…{segments.n - 1}", f"found {key!r}")
-        want = {
-            "clip": segments.clip_names[segments.seg_clip[i]],
-            "start": int(segments.seg_start[i]),
-            "stop": int(segments.seg_stop[i]),
-        }
-        for k, v in want.items():
-            if k in attrs and attrs[k] != v:
+    if g.nodes.dtype != np.int64:  # ids networkx could not make integers (a graph built by hand)
+        for key in g.nodes.tolist():
+            try:
+                int(key)
+            except (TypeError, ValueError):
                 raise InputError(
-                    path,
-                    None,
-                    f"expected node {i} to have {k}={v!r} as in the segments",
-                    f"found {attrs[k]!r}",
-                )
-        index[key] = i
-    dead = sorted(index[n] for n in graph.nodes if graph.out_degree(n) == 0)
-    if dead:
+                    path, None, "expected node ids that are segment indices", f"found {key!r}"
+                ) from None
+        raise InputError(
+            path, None, f"expected node ids 0…{segments.n - 1}", f"found {g.nodes.tolist()!r}"
+        )
+    ids = g.nodes
+    bad = (ids < 0) | (ids >= segments.n)
+    safe = np.where(bad, 0, ids)
+    want = {
+        "clip": np.array(segments.clip_names, dtype=object)[segments.seg_clip[safe]],
+        "start": segments.seg_start[safe].astype(object),
+        "stop": segments.seg_stop[safe].astype(object),
+    }
+    wrong = {k: np.zeros(ids.size, dtype=bool) for k in want}
+    for k, v in want.items():
+        got = g.node_data.get(k)
+        if got is not None:
+            wrong[k] = np.array([x is not None and x != y for x, y in zip(got, v)], dtype=bool)
+    first = np.flatnonzero(bad | np.any(list(wrong.values()), axis=0))
+    if first.size:
+        f = int(first[0])
+        if bad[f]:
+            raise InputError(
+                path, None, f"expected node ids 0…{segments.n - 1}", f"found {int(ids[f])!r}"
+            )
+        k = next(k for k in want if wrong[k][f])
+        raise InputError(
+            path,
+            None,
+            f"expected node {int(ids[f])} to have {k}={want[k][f]!r} as in the segments",
+            f"found {g.node_data[k][f]!r}",
+        )
+    if g.multigraph or np.unique(g.src * segments.n + g.dst).size != g.n_edges:
+        raise InputError(
+            path, None, "expected at most one edge from a node to another", "found parallel edges"
+        )
+    # edges sorted by (source, target): each node's successors in order, as one slice
+    order = np.lexsort((g.dst, g.src))
+    src, dst, w = g.src[order], g.dst[order], g.weight[order]
+    lo = np.searchsorted(src, ids, side="left")
+    hi = np.searchsorted(src, ids, side="right")
+    dead = np.sort(ids[hi == lo])
+    if dead.size:
         raise InputError(
             path,
             None,
             "expected a pruned graph, every node with an out-edge "
             "('mgpipe graph' prunes to the largest strongly connected component)",
-            f"found {len(dead)} dead end(s), e.g. node {dead[0]}",
+            f"found {dead.size} dead end(s), e.g. node {int(dead[0])}",
+        )
+    ok_w = np.isfinite(w) & (w >= 0)
+    n_bad = np.concatenate([[0], np.cumsum(~ok_w)])  # per node: counts over its slice
+    n_pos = np.concatenate([[0], np.cumsum(ok_w & (w > 0))])
+    node_bad = (n_bad[hi] > n_bad[lo]) | (n_pos[hi] == n_pos[lo])
+    if node_bad.any():
+        f = int(np.flatnonzero(node_bad)[0])
+        raise InputError(
+            path,
+            None,
+            f"expected finite, non-negative edge weights out of node {int(ids[f])}",
+            f"found {w[lo[f] : hi[f]].tolist()}",
         )
     targets: dict[int, np.ndarray] = {}
     cumulative: dict[int, np.ndarray] = {}
-    for key in graph.nodes:
-        i = index[key]
-        succ = sorted((index[t], float(a.get("weight", np.nan))) for t, a in graph[key].items())
-        dst = np.array([s for s, _ in succ], dtype=np.int64)
-        w = np.array([w for _, w in succ])
-        if not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
-            raise InputError(
-                path,
-                None,
-                f"expected finite, non-negative edge weights out of node {i}",
-                f"found {w.tolist()}",
-            )
-        targets[i] = dst
-        cumulative[i] = np.cumsum(w) / w.sum()
+    for i, a, b in zip(ids.tolist(), lo.tolist(), hi.tolist()):  # per node, not per frame
+        ww = w[a:b]
+        targets[i] = dst[a:b]
+        cumulative[i] = np.cumsum(ww) / ww.sum()
         cumulative[i][-1] = 1.0
     return WalkGraph(
         nodes=np.array(sorted(targets), dtype=np.int64),

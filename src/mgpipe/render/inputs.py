@@ -10,13 +10,13 @@ import json
 import os
 from dataclasses import dataclass, field
 
-import networkx as nx
 import numpy as np
 
 from .. import graph as graph_mod
 from ..acclaim import parse_amc
 from ..distance import open_distances, sample_rows
 from ..errors import InputError
+from ..graphml import GraphArrays, read_graph_arrays
 from ..ground_path import GroundPath
 from ..kinematics import motion_positions
 from ..segments import Segments, read_segments
@@ -47,7 +47,7 @@ class RenderInputs:
     distances: np.ndarray  # (S, S): rows and columns ``distance_rows`` of the matrix
     distance_units: str
     metric: str
-    graph: nx.DiGraph  # node ids converted to int
+    graph: GraphArrays  # the pruned graph's nodes and edges as arrays
     threshold: float
     removed: np.ndarray  # segment indices not in the pruned graph
     positions: np.ndarray  # (F, J, 3) synthesized global joint positions, ASF units
@@ -82,11 +82,11 @@ def read_path_table(path: str | os.PathLike) -> PathTable:
     )
 
 
-def read_graph_and_summary(path: str | os.PathLike) -> tuple[nx.DiGraph, dict]:
-    """The pruned graph with int node ids, and its summary (``graph.json`` beside it, else GraphML
+def read_graph_and_summary(path: str | os.PathLike) -> tuple[GraphArrays, dict]:
+    """The pruned graph as arrays, and its summary (``graph.json`` beside it, else GraphML
     attrs)."""
-    graph = graph_mod.read_graph(path)
-    summary = dict(graph.graph)
+    graph = read_graph_arrays(path)
+    summary = dict(graph.attrs)
     side = graph_mod.json_path(path)
     if side.exists():
         try:
@@ -98,11 +98,9 @@ def read_graph_and_summary(path: str | os.PathLike) -> tuple[nx.DiGraph, dict]:
     return graph, summary
 
 
-def removed_nodes(graph: nx.DiGraph, n_segments: int) -> np.ndarray:
+def removed_nodes(graph: GraphArrays, n_segments: int) -> np.ndarray:
     """Segments not in the pruned graph (what the summary's ``removed_nodes`` lists)."""
-    return np.setdiff1d(
-        np.arange(n_segments, dtype=np.int64), np.fromiter(graph.nodes, dtype=np.int64)
-    )
+    return np.setdiff1d(np.arange(n_segments, dtype=np.int64), graph.nodes.astype(np.int64))
 
 
 def load_inputs(

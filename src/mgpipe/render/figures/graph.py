@@ -14,6 +14,11 @@ from ...segments import Segments
 from ..canvas import clip_colors, new_figure, save_figure
 from ..inputs import RenderInputs
 
+#: Transitions drawn as curves at most: beyond it a seeded random sample of this many is drawn
+#: and the title says so (Agg's time grows with the curves: 3.2 M took 158 s; 20 000 take ~2 s,
+#: and at the alpha floor the shade still reads as density).
+MAX_CURVES = 20_000
+
 
 def graph_layout(seg: Segments) -> np.ndarray:
     """(N, 2) deterministic positions: x = segment start time in its clip (s), y = clip row."""
@@ -57,18 +62,16 @@ def plot_graph(inp: RenderInputs, out: str | os.PathLike) -> Path:
     xy = graph_layout(seg)
     n_clips = len(seg.clip_names)
     colors = clip_colors(n_clips)
-    edges = np.array(
-        [(u, v, bool(attrs.get("natural", False))) for u, v, attrs in graph.edges(data=True)],
-        dtype=np.int64,
-    ).reshape(-1, 3)
-    natural = edges[edges[:, 2] == 1, :2]
-    transitions = edges[edges[:, 2] == 0, :2]
+    pairs = np.stack([graph.src, graph.dst], axis=1).astype(np.int64).reshape(-1, 2)
+    natural = pairs[graph.natural]
+    transitions = pairs[~graph.natural]
     same = seg.seg_clip[transitions[:, 0]] == seg.seg_clip[transitions[:, 1]]
+    drawn = curve_sample(transitions.shape[0])
     fig = new_figure(graph_figsize(n_clips))
     ax = fig.subplots()
     span = float(xy[:, 0].max() - xy[:, 0].min()) or 1.0
     centre = float(xy[:, 0].min() + xy[:, 0].max()) / 2
-    _draw_edges(ax, inp, xy, natural, transitions, same, span, centre, colors)
+    _draw_edges(ax, inp, xy, natural, transitions[drawn], same[drawn], span, centre, colors)
     taken = _draw_walk(ax, inp, xy, span, centre)
     visited = _draw_nodes(ax, inp, xy, colors)
     ax.set_ylim(n_clips - 0.5, -0.5)
@@ -85,12 +88,25 @@ def plot_graph(inp: RenderInputs, out: str | os.PathLike) -> Path:
     fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
     frac = inp.graph_summary.get("scc_fraction")
     frac_txt = f", largest SCC {float(frac):.1%} of nodes" if frac is not None else ""
+    sample_txt = (
+        f"\n(transition curves drawn: a random {drawn.size:,} of the {transitions.shape[0]:,})"
+        if drawn.size < transitions.shape[0]
+        else ""
+    )
     ax.set_title(
-        f"Motion graph — dataset {inp.dataset}: {graph.number_of_nodes()} nodes kept of {seg.n}, "
-        f"{transitions.shape[0]} transitions at t = {inp.threshold:.3g}{frac_txt}",
+        f"Motion graph — dataset {inp.dataset}: {graph.n_nodes} nodes kept of {seg.n}, "
+        f"{transitions.shape[0]} transitions at t = {inp.threshold:.3g}{frac_txt}{sample_txt}",
         fontsize=11,
     )
     return save_figure(fig, out)
+
+
+def curve_sample(n: int, limit: int = MAX_CURVES) -> np.ndarray:
+    """Sorted indices of the transitions drawn: all ``n`` up to ``limit``, else a seeded random
+    ``limit`` of them (the same figure on every run)."""
+    if n <= limit:
+        return np.arange(n)
+    return np.sort(np.random.default_rng(0).choice(n, size=limit, replace=False))
 
 
 def _draw_edges(ax, inp, xy, natural, transitions, same, span, centre, colors) -> None:
