@@ -173,7 +173,7 @@ def test_anything_else_goes_to_networkx(files, tmp_path, case):
         (lambda t: t.replace('<data key="n2">0</data>', '<data key="n2">7</data>', 1), "start=0"),
         (lambda t: t.replace('<data key="e0">', '<data key="e0">-', 1), "non-negative"),
         (lambda t: re.sub(r'(key="e0">)[^<]*', r"\1nan", t, count=1), "non-negative"),
-        (lambda t: t.replace('<node id="0">', '<node id="100000">', 1), "node ids 0…"),
+        (lambda t: re.sub(r'(id|source|target)="0"', r'\1="100000"', t), "node ids 0…"),
         (lambda t: t.replace('<data key="g0">', '<data key="g0">x', 1), "segments_fingerprint"),
     ],
 )
