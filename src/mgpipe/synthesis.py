@@ -206,13 +206,15 @@ def check_graph(
             f"expected node {int(ids[f])} to have {k}={want[k][f]!r} as in the segments",
             f"found {g.node_data[k][f]!r}",
         )
-    if g.multigraph or np.unique(g.src * segments.n + g.dst).size != g.n_edges:
+    # edges sorted by (source, target): each node's successors in order, as one slice
+    src, dst, w = g.src, g.dst, g.weight
+    if np.any(np.diff(src) < 0) or np.any((np.diff(src) == 0) & (np.diff(dst) <= 0)):
+        order = np.lexsort((dst, src))  # ('mgpipe graph' writes them sorted already)
+        src, dst, w = src[order], dst[order], w[order]
+    if g.multigraph or np.any((src[1:] == src[:-1]) & (dst[1:] == dst[:-1])):
         raise InputError(
             path, None, "expected at most one edge from a node to another", "found parallel edges"
         )
-    # edges sorted by (source, target): each node's successors in order, as one slice
-    order = np.lexsort((g.dst, g.src))
-    src, dst, w = g.src[order], g.dst[order], g.weight[order]
     lo = np.searchsorted(src, ids, side="left")
     hi = np.searchsorted(src, ids, side="right")
     dead = np.sort(ids[hi == lo])
