@@ -1,11 +1,16 @@
 """Motion-graph core figures: distances + graph on real clips, memory at 20 000 segments.
 
 Run: python benchmarks/bench_graph.py [--full]   (real-data parts need ../shared/data)
+     python benchmarks/bench_graph.py --read [GRAPHML SEGMENTS_H5]   (part (d) only)
 
 (a) all 14 walker clips (walker_fwd3 + walker_back_side) at L=30, Nb=10   [target < 5 s]
 (b) CMU 01_01 alone at L=10, Nb=5 (≥ 235 nodes)                           [target < 0.5 s]
 (c) peak memory (ru_maxrss of a child process) for 20 000 synthetic segments, distances streamed
     to HDF5 and the graph built from that file                             [target < 4 GB]
+(d) reading a graph back (``--read``): mgpipe.graphml's fast path (read + checks into the walk
+    graph, ``synthesis.load_graph``) against networkx's ``read_graphml`` and a plain
+    ElementTree.iterparse of the edges, in one process: the embedded walk at L=30, a synthetic
+    graph of ~300 k edges, and any GRAPHML given (e.g. the 1M-frame database's)
 Each timing is set against a naive per-pair Python loop (same maths) on a subset, extrapolated.
 By default (c) runs joint_angle on the first 2 000 of the 20 000 rows (memory does not grow with
 the rows done: blocks stream to disk); ``--full`` runs all of it (minutes on 2 cores).
@@ -15,6 +20,7 @@ BLAS is held to one thread during distances when threadpoolctl is installed (see
 from __future__ import annotations
 
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -246,9 +252,82 @@ def memory_case(n: int, full: bool, tmp: Path) -> None:
     )
 
 
+def iterparse_edges(path: Path) -> int:
+    """Baseline: the edge columns by ElementTree.iterparse (elements cleared as they end)."""
+    import xml.etree.ElementTree as ET
+
+    tag = "{http://graphml.graphdrawing.org/xmlns}edge"
+    src, dst, cells = [], [], []
+    for _, el in ET.iterparse(path, events=("end",)):
+        if el.tag == tag:
+            src.append(el.get("source"))
+            dst.append(el.get("target"))
+            cells.append([c.text for c in el])
+            el.clear()
+    np.array(src, dtype=np.int64), np.array(dst, dtype=np.int64)
+    np.array([c[0] for c in cells], dtype=float)
+    return len(src)
+
+
+def synthetic_graph(tmp: Path, n: int = 3000, degree: int = 100) -> tuple[Path, Segments]:
+    """A random graph of ~n·degree edges written by write_graph (the read benchmark's mid case)."""
+    from mgpipe.graph import Edges, GraphResult
+
+    seg = synthetic_segments(n, length=4, blend=2)
+    rng = np.random.default_rng(0)
+    key = np.unique(np.repeat(np.arange(n), degree) * n + rng.integers(0, n, n * degree))
+    src, dst = key // n, key % n
+    w = rng.random(src.size)
+    w /= np.bincount(src, w, n)[src]
+    nat = seg.natural_next()[src] == dst
+    r = GraphResult(Edges(src, dst, rng.random(src.size), w, nat), np.arange(n), 1.0, {})
+    write_graph(tmp / "synthetic.graphml", r, seg, segments_fingerprint=seg.fingerprint)
+    return tmp / "synthetic.graphml", seg
+
+
+def read_case(label: str, path: Path, seg: Segments) -> None:
+    import networkx as nx
+
+    from mgpipe.graphml import read_graph_arrays
+    from mgpipe.synthesis import load_graph
+
+    rep = 3 if path.stat().st_size < 1e8 else 1
+    g = read_graph_arrays(path)
+    fast = best(lambda: load_graph(path, seg), repeat=rep)
+    arrays = best(lambda: read_graph_arrays(path), repeat=rep)
+    it = best(lambda: iterparse_edges(path), repeat=rep)
+    base = best(lambda: nx.read_graphml(path, node_type=int), repeat=rep)
+    print(
+        f"  {label}: {g.n_nodes} nodes, {g.n_edges} edges, {path.stat().st_size / 1e6:.1f} MB "
+        f"({g.reader} path): load_graph {fast:.3f} s (arrays {arrays:.3f} s); "
+        f"nx.read_graphml alone {base:.3f} s → {base / fast:.1f}x; "
+        f"iterparse of the edges {it:.3f} s → {it / arrays:.1f}x the array read"
+    )
+
+
+def read_benchmark(tmp: Path, extra: list[str]) -> None:
+    from mgpipe.distance import compute_distances as cd
+    from mgpipe.segments import read_segments
+
+    print(f"(d) reading a graph (load {os.getloadavg()[0]:.2f}):")
+    walk = Path(__file__).resolve().parents[1] / "data" / "walk"
+    (tmp / "w").mkdir()
+    seg = segments_from([walk], tmp / "w", 30, 10)
+    r = build_graph(cd(seg, "joint_angle").distances, seg)
+    write_graph(tmp / "w" / "g.graphml", r, seg, segments_fingerprint=seg.fingerprint)
+    read_case("embedded walk, L=30", tmp / "w" / "g.graphml", seg)
+    read_case("synthetic", *synthetic_graph(tmp))
+    if extra:
+        read_case(extra[0], Path(extra[0]), read_segments(extra[1], frames=False))
+
+
 def main(argv: list[str]) -> int:
     if argv[:1] == ["--child"]:
         child(argv[1], int(argv[2]), argv[3], int(argv[4]))
+        return 0
+    if argv[:1] == ["--read"]:
+        with tempfile.TemporaryDirectory() as d:
+            read_benchmark(Path(d), argv[1:])
         return 0
     full = "--full" in argv
     with tempfile.TemporaryDirectory() as d:

@@ -188,3 +188,16 @@ def test_fast_path_checks_name_the_file(files, tmp_path, edit, message):
     with pytest.raises(InputError) as ref:
         check_graph(from_networkx(read_graph(p)), seg, str(p))
     assert str(ref.value) == str(err.value)
+
+
+def test_check_graph_still_takes_a_networkx_graph(files):
+    """A graph built in memory (string ids as networkx keeps them unless told): accepted when the
+    ids are segment indices written plainly, refused naming the first that is not."""
+    tmp, seg = files
+    g = nx.read_graphml(tmp / "ours.graphml")  # str ids
+    got, ref = check_graph(g, seg, "g"), load_graph(tmp / "ours.graphml", seg)
+    assert list(got.targets) == list(ref.targets)
+    assert all(got.cumulative[i].tobytes() == ref.cumulative[i].tobytes() for i in ref.targets)
+    g = nx.relabel_nodes(g, {"3": "03"})
+    with pytest.raises(InputError, match="found '03'"):
+        check_graph(g, seg, "g")

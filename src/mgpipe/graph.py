@@ -691,7 +691,8 @@ def graphml_chunks(
     extra: dict[str, Any] | None = None,
 ) -> Iterator[str]:
     """GraphML as networkx writes it (same keys, types and layout), but built directly from the
-    sorted edge arrays: deterministic and ~20× faster than ``nx.write_graphml`` on big graphs."""
+    sorted edge arrays: deterministic and ~20× faster than ``nx.write_graphml`` on big graphs.
+    ``mgpipe.graphml`` reads this exact layout fast (its ``_EDGE_TEXT``): change both together."""
     gattrs = {"segments_fingerprint": segments_fingerprint}
     gattrs.update({k: _attr(v) for k, v in {**result.summary, **(extra or {})}.items()})
     keys = [

@@ -100,14 +100,12 @@ def from_networkx(graph: nx.Graph) -> GraphArrays:
     """Arrays of a networkx graph (node ids as read; edges in networkx's order)."""
     nodes = list(graph.nodes)
     edges = list(graph.edges(data=True))
-    try:
-        ids = np.array(nodes, dtype=np.int64)
-        src = np.array([u for u, _, _ in edges], dtype=np.int64)
-        dst = np.array([v for _, v, _ in edges], dtype=np.int64)
-    except (TypeError, ValueError, OverflowError):
-        ids = np.array(nodes, dtype=object)  # checked (and refused) by the caller
-        src = np.array([u for u, _, _ in edges], dtype=object)
-        dst = np.array([v for _, v, _ in edges], dtype=object)
+    ints = all(type(k) is int and -(1 << 63) <= k < 1 << 63 for k in nodes)
+    kind = np.int64 if ints else object  # other ids are kept as they are: the checks refuse them
+    ids = np.empty(len(nodes), dtype=kind)
+    ids[:] = nodes
+    src = np.array([u for u, _, _ in edges], dtype=kind)
+    dst = np.array([v for _, v, _ in edges], dtype=kind)
     return GraphArrays(
         attrs=dict(graph.graph),
         nodes=ids,

@@ -168,17 +168,20 @@ def check_graph(
         raise InputError(path, None, "expected a directed graph", "found an undirected one")
     if g.n_nodes == 0:
         raise InputError(path, None, "expected at least one node", "found an empty graph")
-    if g.nodes.dtype != np.int64:  # ids networkx could not make integers (a graph built by hand)
+    if g.nodes.dtype != np.int64:  # ids that are not integers (a networkx graph built by hand)
         for key in g.nodes.tolist():
             try:
-                int(key)
+                i = int(key)
             except (TypeError, ValueError):
                 raise InputError(
                     path, None, "expected node ids that are segment indices", f"found {key!r}"
                 ) from None
-        raise InputError(
-            path, None, f"expected node ids 0…{segments.n - 1}", f"found {g.nodes.tolist()!r}"
-        )
+            if not 0 <= i < segments.n or str(i) != str(key):
+                raise InputError(
+                    path, None, f"expected node ids 0…{segments.n - 1}", f"found {key!r}"
+                )
+        as_int = lambda a: np.array([int(k) for k in a.tolist()], dtype=np.int64)  # noqa: E731
+        g = dataclasses.replace(g, nodes=as_int(g.nodes), src=as_int(g.src), dst=as_int(g.dst))
     ids = g.nodes
     bad = (ids < 0) | (ids >= segments.n)
     safe = np.where(bad, 0, ids)
