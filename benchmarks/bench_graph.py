@@ -10,7 +10,8 @@ Run: python benchmarks/bench_graph.py [--full]   (real-data parts need ../shared
 (d) reading a graph back (``--read``): mgpipe.graphml's fast path (read + checks into the walk
     graph, ``synthesis.load_graph``) against networkx's ``read_graphml`` and a plain
     ElementTree.iterparse of the edges, in one process: the embedded walk at L=30, a synthetic
-    graph of ~300 k edges, and any GRAPHML given (e.g. the 1M-frame database's)
+    graph of ~300 k edges, and any GRAPHML given (the 1M-frame database's: its networkx
+    baseline alone takes ~3 min and ~12 GB)
 Each timing is set against a naive per-pair Python loop (same maths) on a subset, extrapolated.
 By default (c) runs joint_angle on the first 2 000 of the 20 000 rows (memory does not grow with
 the rows done: blocks stream to disk); ``--full`` runs all of it (minutes on 2 cores).

@@ -31,8 +31,8 @@ _EDGE_TEXT = (
     '      <data key="e1">{}</data>\n      <data key="e2">{}</data>\n    </edge>\n'
 )
 _GROUPS = (rb"(\d{1,18})", rb"(\d{1,18})", rb"([^<&]*)", rb"([^<&]*)", rb"(true|false)")
-# A regular expression over 16 MB blocks, not ElementTree.iterparse: 0.70 s against 2.41 s
-# (networkx 8.2 s) for 295 k edges, measured by benchmarks/bench_graph.py --read.
+# A regular expression over 16 MB blocks, not ElementTree.iterparse: 0.67 s against 2.9 s
+# (networkx 7.7 s) for 295 k edges, 8.1 s against 47 s (186 s) for 3.25 M (bench_graph.py --read).
 _EDGE = re.compile(
     b"".join(
         re.escape(lit.encode()) + grp for lit, grp in zip(_EDGE_TEXT.split("{}"), (*_GROUPS, b""))
