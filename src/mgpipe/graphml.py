@@ -200,17 +200,18 @@ _DTYPES = (np.int64, np.int64, np.float64, np.float64, bool)
 
 def _read_head(fh) -> tuple[bytes, bytes]:
     """(head as a complete GraphML document without edges, bytes read past it)."""
-    buf = b""
+    buf = bytearray()
     while True:
         block = fh.read(_BLOCK)
+        seen = max(len(buf) - len(_FIRST_EDGE), 0)  # search only what is new
         buf += block
-        cut = buf.find(_FIRST_EDGE)
+        cut = buf.find(_FIRST_EDGE, seen)
         if cut >= 0:
-            return buf[: cut + 1] + _TAIL, buf[cut + 1 :]
+            return bytes(buf[: cut + 1]) + _TAIL, bytes(buf[cut + 1 :])
         if not block:  # no edges at all
             if not buf.endswith(_TAIL):
                 raise _Foreign
-            return buf, b""
+            return bytes(buf), b""
 
 
 def _read_edges(fh, buf: bytes) -> list[list[np.ndarray]]:
