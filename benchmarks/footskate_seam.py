@@ -20,7 +20,7 @@ from footskate_table import REPO, build  # noqa: E402  (benchmarks/ is on sys.pa
 from matplotlib.figure import Figure
 
 from mgpipe.contacts import contact_points
-from mgpipe.footskate import cleanup, source_floor, walk_labels
+from mgpipe.footskate import cleanup, source_floor, source_limits, walk_labels
 from mgpipe.ik import dof_limits
 from mgpipe.kinematics import forward_kinematics
 from mgpipe.segments import read_segments
@@ -44,7 +44,7 @@ def main() -> int:
     idx = contact_points(rig.names, rig.parents)
     q, rt, _ = cleanup(
         rig,
-        dof_limits(seg.skeleton, rig),
+        source_limits(rig, dof_limits(seg.skeleton, rig), seg.local_rotations),
         raw.root_translation,
         raw.local_rotations,
         labels,

@@ -36,7 +36,7 @@ import numpy as np
 from mgpipe.acclaim import parse_amc, parse_asf
 from mgpipe.contacts import ContactPenalty, contact_points, window_labels
 from mgpipe.distance import open_distances, write_distances
-from mgpipe.footskate import cleanup, source_floor, walk_labels
+from mgpipe.footskate import cleanup, source_floor, source_limits, walk_labels
 from mgpipe.graph import build_graph, write_graph
 from mgpipe.ik import dof_limits, find_legs
 from mgpipe.kinematics import Rig, motion_positions
@@ -125,6 +125,11 @@ def main() -> int:
     ap.add_argument("--frames", type=int, default=7200)
     ap.add_argument("--variants", default="off,seams,all")
     ap.add_argument("--contact-aware", default="off")
+    ap.add_argument(
+        "--asf-limits",
+        action="store_true",
+        help="hold the legs to the ASF limits (widened per frame) instead of the sources' range",
+    )
     ap.add_argument("--work", default=str(REPO / "results" / "footskate_table"))
     args = ap.parse_args()
     work = Path(args.work)
@@ -146,6 +151,8 @@ def main() -> int:
             graph = load_graph(g_path, seg)
             rig = seg.rig
             limits = dof_limits(seg.skeleton, rig)
+            if not args.asf_limits:  # as mgpipe synthesize does
+                limits = source_limits(rig, limits, seg.local_rotations)
             idx = contact_points(rig.names, rig.parents)
             floor = source_floor(seg.positions, seg.contacts, idx)
             src = None

@@ -26,13 +26,22 @@ from mgpipe.distance import compute_distances
 from mgpipe.footskate import (
     StreamCleanup,
     cleanup,
+    ease_targets,
     in_scope,
     plan_contacts,
     source_floor,
+    source_limits,
     walk_labels,
 )
 from mgpipe.graph import build_graph, write_graph
-from mgpipe.ik import chain_pose, dof_limits, euler_angles, find_legs, solve_leg
+from mgpipe.ik import (
+    chain_pose,
+    dof_limits,
+    euler_angles,
+    find_legs,
+    quat_to_matrix,
+    solve_leg,
+)
 from mgpipe.kinematics import Rig, euler_matrices, forward_kinematics, motion_to_pose
 from mgpipe.metrics import evaluate
 from mgpipe.segments import write_segments
@@ -197,13 +206,41 @@ def test_pins_hold_still_and_hand_over_without_a_jump():
     toe = np.zeros(n, bool)
     heel[10:30] = True  # heel strike, flat (both), toe-off
     toe[20:40] = True
-    plan = plan_contacts(ankle, ball, heel, toe, ease=5)
-    assert np.ptp(plan.ankle[10:30], axis=0).max() < 1e-12  # the heel where it landed
-    assert np.ptp(plan.ball[20:40], axis=0).max() < 1e-12  # the toe where it landed
-    assert np.allclose(plan.ankle[10], ankle[10])  # pinned where the contact starts
-    step = np.linalg.norm(np.diff(plan.ankle[10:40], axis=0), axis=1)
-    assert step.max() < 0.05  # no jump at the handovers (the source drifts 0.02/frame)
-    assert plan.starts.tolist() == [10] and plan.stops.tolist() == [40]
+    for centre in (False, True):
+        plan = plan_contacts(ankle, ball, heel, toe, ease=5, centre=centre)
+        assert np.ptp(plan.ankle[10:30], axis=0).max() < 1e-12  # the heel stays put
+        assert np.ptp(plan.ball[20:40], axis=0).max() < 1e-12  # the toe stays put
+        step = np.linalg.norm(np.diff(plan.ankle[10:40], axis=0), axis=1)
+        assert step.max() < 0.05  # no jump at the handovers (the source drifts 0.02/frame)
+        assert plan.starts.tolist() == [10] and plan.stops.tolist() == [40]
+    start = plan_contacts(ankle, ball, heel, toe, ease=5, centre=False)
+    assert np.allclose(start.ankle[10], ankle[10])  # uncentred: pinned where the contact starts
+
+
+def test_pins_are_centred_on_the_dragged_foot_and_eased_in():
+    """A blend inside a contact drags the synthesised foot (here 0.5 cm/frame for 40 frames):
+    the pins sit on its mean, so each end of the stance is about half as far from them, and the
+    frames before the contact draw the foot onto the pin smoothly."""
+    n, ease = 100, 6
+    t = np.arange(n, dtype=float)
+    ankle = np.stack([0.005 * np.clip(t - 30, 0, 40), 0.1 + 0.0 * t, 0.0 * t], axis=1)
+    ball = ankle + [0.15, -0.05, 0.0]
+    heel = np.zeros(n, bool)
+    heel[30:70] = True
+    toe = heel.copy()
+    start = plan_contacts(ankle, ball, heel, toe, ease, centre=False)
+    plan = plan_contacts(ankle, ball, heel, toe, ease)  # centred by default
+    assert np.ptp(plan.ankle[30:70], axis=0).max() < 1e-12  # still one world position
+    far = np.abs(plan.ankle[30:70, 0] - ankle[30:70, 0]).max()
+    assert far < 0.6 * np.abs(start.ankle[30:70, 0] - ankle[30:70, 0]).max()
+    off = plan.ankle[30:70] - ankle[30:70]
+    assert abs(off[:, 0].mean()) < 1e-12 and np.abs(off[:, 1:]).max() < 1e-12  # ground plane
+    assert np.allclose(plan.ball[30:70] - plan.ankle[30:70], [0.15, -0.05, 0.0])  # rigid foot
+    a2, b2, mask = ease_targets(ankle, ball, plan, plan.ankle[[69]], plan.ball[[69]], ease)
+    assert mask[30 - ease : 30].all() and not mask[: 30 - 3 * ease].any()
+    path = np.concatenate([a2[:30], plan.ankle[30:31]])
+    assert np.allclose(path[: 30 - 3 * ease], ankle[: 30 - 3 * ease])  # untouched before
+    assert np.abs(np.diff(path[:, 0])).max() < 0.5 * abs(off[0, 0])  # no jump onto the pin
 
 
 def test_scope_keeps_only_contacts_near_a_blend():
@@ -215,7 +252,7 @@ def test_scope_keeps_only_contacts_near_a_blend():
     assert not h[10:20].any() and h[50:60].all()
 
 
-@pytest.fixture(scope="module", params=["walk", "walker_fwd3"])
+@pytest.fixture(scope="module", params=["walk", "walker_fwd3", "cmu_multi_subject/07"])
 def walker_synth(request, tmp_path_factory, converted):
     tmp = tmp_path_factory.mktemp("footskate")
     seg = write_segments(tmp / "segments.h5", converted(request.param), 30, 10)
@@ -227,10 +264,11 @@ def walker_synth(request, tmp_path_factory, converted):
     rig = seg.rig
     idx = contact_points(rig.names, rig.parents)
     out = {}
+    limits = source_limits(rig, dof_limits(seg.skeleton, rig), seg.local_rotations)
     for scope in ("seams", "all"):
         q, rt, rep = cleanup(
             rig,
-            dof_limits(seg.skeleton, rig),
+            limits,
             synth.root_translation,
             synth.local_rotations,
             labels,
@@ -247,7 +285,8 @@ def walker_synth(request, tmp_path_factory, converted):
     raw_amc, raw_tsv = tmp / "raw.amc", tmp / "raw.tsv"
     write_outputs(raw_amc, seg, synth, path_tsv=raw_tsv)
     out["raw"] = {"synth": synth, "amc": raw_amc, "tsv": raw_tsv}
-    return {"seg": seg, "labels": labels, "out": out, "files": dataset_files(request.param)}
+    files = dataset_files(request.param)
+    return {"seg": seg, "labels": labels, "out": out, "files": files, "limits": limits}
 
 
 def test_cleanup_leaves_untouched_frames_bit_identical(walker_synth):
@@ -268,6 +307,31 @@ def test_cleanup_leaves_untouched_frames_bit_identical(walker_synth):
     # "seams": a contact far from every blend is left as captured
     seams = walker_synth["out"]["seams"]["report"]
     assert seams.pinned.sum() < walker_synth["out"]["all"]["report"].pinned.sum()
+
+
+def test_legs_stay_inside_the_asf_limits_widened_to_the_sources_range(walker_synth):
+    """source_limits: a leg dof may go as far as some source frame went, never further; the
+    cleaned output keeps to that (the soft clamp also lets a frame keep its own value)."""
+    seg = walker_synth["seg"]
+    rig = seg.rig
+    asf, wide = dof_limits(seg.skeleton, rig), walker_synth["limits"]
+    legs = find_legs(rig)
+    written = {j for leg in legs for j in (leg.femur, leg.tibia, leg.foot)}
+    raw = walker_synth["out"]["raw"]["synth"].local_rotations
+    out = walker_synth["out"]["all"]["synth"].local_rotations
+    for j in range(rig.n_joints):
+        if j not in written:
+            assert np.array_equal(wide[j], asf[j])
+            continue
+        seq = rig.rot_dofs[j]
+        src = euler_angles(quat_to_matrix(seg.local_rotations[:, j]), seq)
+        assert np.allclose(wide[j][:, 0], np.minimum(asf[j][:, 0], src.min(axis=0)))
+        assert np.allclose(wide[j][:, 1], np.maximum(asf[j][:, 1], src.max(axis=0)))
+        a = euler_angles(quat_to_matrix(out[:, j]), seq)
+        own = euler_angles(quat_to_matrix(raw[:, j]), seq)
+        lo = np.minimum(wide[j][:, 0], own) - 1e-6
+        hi = np.maximum(wide[j][:, 1], own) + 1e-6
+        assert ((a >= lo) & (a <= hi)).all(), rig.names[j]
 
 
 def test_cleaned_amc_is_exact_and_path_records_the_changes(walker_synth):
@@ -347,7 +411,7 @@ def test_streamed_cleanup_matches_the_whole_motion_with_a_bounded_buffer(walker_
     rows0, rows1 = seg.seg_row_start[walk.nodes], seg.seg_row_stop[walk.nodes]
     raw_labels = walk_contacts(seg.contacts, rows0, rows1, walk.output_start, n)
     floor = source_floor(seg.positions, seg.contacts, contact_points(rig.names, rig.parents))
-    limits = dof_limits(seg.skeleton, rig)
+    limits = walker_synth["limits"]
     rng = np.random.default_rng(3)
     for scope in ("all", "seams"):
         whole_q, whole_t, whole = cleanup(

@@ -4,11 +4,14 @@ Input: a synthesised pose (root translation (N,3), local rotations (N,J,4)) and 
 (N, 2 feet, 2 points: heel, toe; ``mgpipe.contacts``). Per foot, every *contact interval* (a run of
 frames where its heel or toe is planted) is pinned:
 
-- the pinned point stays at the world position it had where its contact started; while heel and
-  toe are both planted both stay (the foot lies still); while only one is, the other follows the
-  captured foot direction, turned in smoothly (``ease`` frames) after a both-planted phase;
-- ``ease`` frames before an interval the foot is drawn onto its pin, and after it the remaining
-  offset decays, so nothing pops;
+- the pinned point stays at one world position: where its contact started, moved with the rest
+  of the interval's pins onto the mean of the synthesised foot over the interval (a blend inside
+  the contact drags the synthesised foot; centred pins leave each end of the stance half of it);
+  while heel and toe are both planted both stay (the foot lies still); while only one is, the
+  other follows the captured foot direction, turned in smoothly (``ease`` frames) after a
+  both-planted phase;
+- before an interval the foot is drawn onto its pins, and after it the remaining offset decays,
+  so nothing pops;
 - the legs are solved with ``mgpipe.ik`` (analytic two-bone IK written back as the femur, tibia
   and foot dofs).
 
@@ -27,15 +30,23 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from .contacts import clip_contacts, paint, runs, tidy, walk_contacts
-from .ik import chain_pose, euler_quats, find_legs, leg_reach, quat_to_matrix, solve_leg
+from .ik import (
+    chain_pose,
+    euler_angles,
+    euler_quats,
+    find_legs,
+    leg_reach,
+    quat_to_matrix,
+    solve_leg,
+)
 from .kinematics import Rig
 
 SCOPES = ("seams", "all")
-EASE_SECONDS = 0.1  # ease-out after a contact …
+EASE_SECONDS = 0.1  # ease in before and out after a contact …
 EASE_OFFSET_M = 0.02  # … longer for an offset above this (0.1 s per 2 cm, at most 0.3 s)
 LEASH_M = np.inf  # optional leash: a pin kept within this of the synthesised point (none:
 # where a pin is out of reach the leg gives instead, measured better: docs/formats.md)
-MAX_LOWER_M = 0.03  # the root may be lowered this much where a pin is out of easy reach
+MAX_LOWER_M = 0.06  # the root may be lowered this much where a pin is out of easy reach
 KNEE_SIGMA = 2.0  # frames: Gaussian smoothing of the knee changes
 TIDY_MARGIN = 16  # frames a streamed window reaches before a contact (label gaps, bridges)
 SINK_M = 0.005  # an ankle held up by a hip limit may end this far below its target, no further
@@ -49,6 +60,24 @@ def source_floor(positions: np.ndarray, labels: np.ndarray, idx: np.ndarray) -> 
         h = positions[:, idx[:, p], 1][labels[:, :, p]]
         if h.size:
             out[p] = h.min()
+    return out
+
+
+def source_limits(
+    rig: Rig, limits: list[np.ndarray], local_rotations: np.ndarray
+) -> list[np.ndarray]:
+    """``limits`` (``ik.dof_limits``) of the joints the cleanup writes (femur, tibia, foot)
+    widened to the range the sources' own values take (``local_rotations`` (T,J,4)): a solve may
+    then go as far as some captured frame went, never further. Captured CMU clips stretch the hip
+    past its ASF limit (femur ``rx`` to 25–31° against 20°) in up to 10 % of their frames, and
+    held to the limit a pin behind the body cannot be reached (the foot slides)."""
+    out = [lim.copy() for lim in limits]
+    for leg in find_legs(rig) or []:
+        for j in (leg.femur, leg.tibia, leg.foot):
+            ang = euler_angles(quat_to_matrix(local_rotations[:, j]), rig.rot_dofs[j])
+            if ang.size:
+                out[j][:, 0] = np.minimum(out[j][:, 0], ang.min(axis=0))
+                out[j][:, 1] = np.maximum(out[j][:, 1], ang.max(axis=0))
     return out
 
 
@@ -157,6 +186,7 @@ def plan_contacts(
     ease: int,
     radius: float = np.inf,
     floor: np.ndarray | None = None,
+    centre: bool = True,
 ) -> FootPlan:
     """Pins of one foot's contact intervals. ``ankle``/``ball``: its points as synthesised (N,3);
     ``heel``/``toe``: its labels (N,).
@@ -164,7 +194,12 @@ def plan_contacts(
     An interval is a run of phases (heel only, both, toe only, …). Its first phase pins what it
     labels where it starts; each later phase starts where the previous phase's rule put the foot,
     so the pins hand over without a jump. Single-point phases turn the foot from its entering
-    direction to the captured one over ``ease`` frames.
+    direction to the captured one over ``ease`` frames. With ``centre`` the whole interval's pins
+    are then moved, rigidly and in the ground plane, by the mean offset of the synthesised foot
+    from them over the interval: a blend inside a contact drags the synthesised foot by up to
+    decimetres, and a pin at the contact's start would leave all of that for the end of the stance,
+    where the leg is stretched back against its hip limit (the foot then slides); centred, each
+    end gets about half (``ease_targets`` draws the foot onto the pin before the contact).
     """
     n = ankle.shape[0]
     a_t, b_t = ankle.copy(), ball.copy()
@@ -218,6 +253,14 @@ def plan_contacts(
     frames = s[phase] + np.arange(phase.size) - np.repeat(np.cumsum(e - s) - (e - s), e - s)
     a_t[frames], b_t[frames] = place(phase, frames)
     contact[frames] = True
+    if centre:  # each interval's pins moved rigidly, in the ground plane, onto the foot's mean
+        group = (np.cumsum(~pred) - 1)[phase]  # interval of each contact frame
+        off = 0.5 * ((ankle[frames] - a_t[frames]) + (ball[frames] - b_t[frames]))
+        size = np.bincount(group, minlength=first.size)
+        for axis in (0, 2):
+            shift = np.bincount(group, off[:, axis], minlength=first.size) / size
+            a_t[frames, axis] += shift[group]
+            b_t[frames, axis] += shift[group]
     if floor is not None:  # a planted point never below the sources' lowest planted height
         a_t[heel, 1] = np.maximum(a_t[heel, 1], floor[0])
         b_t[toe, 1] = np.maximum(b_t[toe, 1], floor[1])
@@ -234,36 +277,44 @@ def ease_targets(
     ease: int,
     offset_ref: float = np.inf,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Targets of the ease-out frames after each interval: (ankle, ball, mask), (N,3)/(N,).
+    """Targets of the ease frames around each interval: (ankle, ball, mask), (N,3)/(N,).
 
-    The offset the foot actually had at the interval's last frame (``end_ankle``/``end_ball``
-    (I,3), where the legs got it, which may fall short of the pins) decays by a smoothstep over
-    ``ease`` frames, or longer for an offset above ``offset_ref`` (ASF units):
-    ``ease·offset/offset_ref``, at most ``3·ease``, and always over before the next contact.
+    Ease-out: the offset the foot actually had at the interval's last frame
+    (``end_ankle``/``end_ball`` (I,3), where the legs got it, which may fall short of the pins)
+    decays by a smoothstep over ``ease`` frames, or longer for an offset above ``offset_ref`` (ASF
+    units): ``ease·offset/offset_ref``, at most ``3·ease``, and always over before the next
+    contact. Ease-in, alike backwards in time: the offset of the first frame's pins from the
+    synthesised foot (a centred pin, or one raised to the floor) sets in over the frames before,
+    never before the previous contact's end.
     """
     n = ankle.shape[0]
     mask = np.zeros(n, dtype=bool)
     if ease <= 0 or plan.starts.size == 0:
         return ankle.copy(), ball.copy(), mask
     u0, u1 = plan.starts, plan.stops
-    off_a = end_ankle - ankle[u1 - 1]
-    off_b = end_ball - ball[u1 - 1]
-    # a larger offset decays over longer (up to 3 eases): the leg catches up at a bounded pace
-    size = np.maximum(np.linalg.norm(off_a, axis=1), np.linalg.norm(off_b, axis=1))
-    length = np.clip(np.round(ease * size / offset_ref), ease, 3 * ease).astype(np.int64)
-    # … and done before the foot's next contact (which starts from the captured foot)
-    gap = np.append(u0[1:] - u1[:-1], np.iinfo(np.int64).max)
-    length = np.minimum(length, gap)
+    big = np.iinfo(np.int64).max
+    gap = u0[1:] - u1[:-1]
     k = np.arange(1, 3 * ease + 1)
-    w = (1.0 - _smooth(k[None] / (length[:, None] + 1.0))).ravel()[:, None]
-    idx = np.repeat(np.arange(u0.size), k.size)
-    t_out = (u1[:, None] - 1 + k[None]).ravel()
     da, db = np.zeros((n, 3)), np.zeros((n, 3))
-    ok = (t_out < n) & (w[:, 0] > 0) & ~plan.contact[np.clip(t_out, 0, n - 1)]
-    t, i = t_out[ok], idx[ok]
-    np.add.at(da, t, w[ok] * off_a[i])
-    np.add.at(db, t, w[ok] * off_b[i])
-    mask[t] = True
+    ends = (
+        (u1 - 1, end_ankle - ankle[u1 - 1], end_ball - ball[u1 - 1], np.append(gap, big), 1),
+        (u0, plan.ankle[u0] - ankle[u0], plan.ball[u0] - ball[u0], np.insert(gap, 0, big), -1),
+    )
+    for edge, off_a, off_b, room, sign in ends:  # ease-out, ease-in
+        # a larger offset eases over longer (up to 3 eases): the leg moves at a bounded pace
+        size = np.maximum(np.linalg.norm(off_a, axis=1), np.linalg.norm(off_b, axis=1))
+        length = np.clip(np.round(ease * size / offset_ref), ease, 3 * ease).astype(np.int64)
+        # … and within the gap to the neighbouring contact
+        length = np.minimum(length, room)
+        w = (1.0 - _smooth(k[None] / (length[:, None] + 1.0))).ravel()[:, None]
+        idx = np.repeat(np.arange(u0.size), k.size)
+        t_ease = (edge[:, None] + sign * k[None]).ravel()
+        ok = (t_ease >= 0) & (t_ease < n) & (w[:, 0] > 0)
+        ok &= ~plan.contact[np.clip(t_ease, 0, n - 1)]
+        t, i = t_ease[ok], idx[ok]
+        np.add.at(da, t, w[ok] * off_a[i])
+        np.add.at(db, t, w[ok] * off_b[i])
+        mask[t] = True
     return ankle + da, ball + db, mask
 
 
@@ -489,10 +540,11 @@ class StreamCleanup:
     ``push`` synthesised frames with their raw labels (``contacts.walk_contacts`` without
     tidying; a blend's two sides already combined) and get back the frames that are final;
     ``finish`` returns the rest. A frame is final once everything it depends on has arrived:
-    ``reach`` frames beyond it (ease-out, root-lowering filters, knee smoothing, label tidying;
-    with ``scope="seams"`` also the end of an open contact, which a later blend could bring into
-    scope). Every solve runs on a window reaching back to the start of any contact interval open
-    in it (its pin is where it started) and ``reach`` frames before that: no contact is split.
+    ``reach`` frames beyond it (eases, root-lowering filters, knee smoothing, label tidying) and
+    the end of any contact it depends on (a contact's pins depend on all of it; with
+    ``scope="seams"`` a later blend could also bring it into scope). Every solve runs on a window
+    reaching back to the start of any contact interval open in it and ``reach`` frames before
+    that: no contact is split.
     """
 
     def __init__(
@@ -512,7 +564,7 @@ class StreamCleanup:
         ease = int(round(options.get("ease_seconds", EASE_SECONDS) * fps))
         self.ease = ease
         sigma = options.get("knee_sigma", KNEE_SIGMA)
-        # ease-out + lowering (running max ± ease, Gaussian σ ease/2 to 4σ) + knee smoothing (4σ)
+        # eases + lowering (running max ± ease, Gaussian σ ease/2 to 4σ) + knee smoothing (4σ)
         # + label tidying (gaps, minimum duration, bridges) + the seams scope (± ease)
         self.reach = 5 * ease + int(np.ceil(4 * sigma)) + int(round(0.1 * fps)) + 8
         self.lowering_reach = 3 * ease + int(np.ceil(4 * sigma)) + 2
@@ -548,14 +600,15 @@ class StreamCleanup:
         rt, lq, bl, lab = self._buffer()
         end = self.base + rt.shape[0]
         lab_t = tidy(lab, self.fps)
-        if self.kw["scope"] == "seams" and not final:
-            # a blend still to come (within the ease of its end) may bring a contact into scope:
-            # hold back a contact that is open or ended less than ``ease`` frames ago, whole
+        if not final:
+            # a contact's pins depend on all of it (centred) and, with "seams", a blend still to
+            # come (within the ease of its end) may bring it into scope: hold back a contact
+            # that is open or ended less than ``ease`` frames ago, whole
             union = lab_t.any(axis=2)
             tail = max(len(union) - self.ease - 1, 0)
             for f in range(union.shape[1]):
                 on = np.flatnonzero(union[tail:, f])
-                if on.size:  # … and what the root lowering shared with it reaches before it
+                if on.size:  # … and what its ease-in and root lowering reach before it
                     row = tail + int(on[-1])
                     hold = self.base + _run_start(union[:, f], row) - self.lowering_reach
                     upto = min(upto, hold)

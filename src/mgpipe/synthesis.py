@@ -530,7 +530,7 @@ def clean_synthesis(segments: Segments, synth: Synthesis, scope: str = "all") ->
     """An in-memory synthesis with its planted feet pinned (``footskate.cleanup``): the frames
     ``cleaned_chunks`` streams for the same walk."""
     from .contacts import contact_points
-    from .footskate import cleanup, segment_labels, source_floor, walk_labels
+    from .footskate import cleanup, segment_labels, source_floor, source_limits, walk_labels
     from .ik import dof_limits
 
     rig = segments.rig
@@ -538,7 +538,7 @@ def clean_synthesis(segments: Segments, synth: Synthesis, scope: str = "all") ->
     floor = None if idx is None else source_floor(segments.positions, segment_labels(segments), idx)
     q, t, report = cleanup(
         rig,
-        dof_limits(segments.skeleton, rig),
+        source_limits(rig, dof_limits(segments.skeleton, rig), segments.local_rotations),
         synth.root_translation,
         synth.local_rotations,
         walk_labels(segments, synth.walk),
@@ -887,7 +887,7 @@ def cleaned_chunks(
     (``contacts.chunk_contacts``). Yields the cleaned frames, with what changed, as they are final.
     """
     from .contacts import chunk_contacts, contact_points
-    from .footskate import StreamCleanup, segment_labels, source_floor
+    from .footskate import StreamCleanup, segment_labels, source_floor, source_limits
     from .ik import dof_limits
 
     rig = segments.rig
@@ -895,7 +895,7 @@ def cleaned_chunks(
     floor = None if idx is None else source_floor(segments.positions, segment_labels(segments), idx)
     stream = StreamCleanup(
         rig,
-        dof_limits(segments.skeleton, rig),
+        source_limits(rig, dof_limits(segments.skeleton, rig), segments.local_rotations),
         segments.fps,
         meters_per_unit=segments.meters_per_unit,
         scope=scope,
