@@ -2,7 +2,7 @@
 
 Run: python benchmarks/footskate_table.py [--datasets walk,walker_fwd3,…] [--seeds 0,1,2,3,4]
      [--frames 7200] [--variants off,seams,all] [--contact-aware off,on]
-     [--transitions blend,inertialize] [--work DIR]
+     [--transitions blend,inertialize] [--asf-limits] [--work DIR]
 
 For each dataset the pipeline's stages run through the library (convert, segment, distances,
 graph; cached in ``--work``), then per seed and variant a walk of ``--frames`` frames is
