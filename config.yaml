@@ -47,6 +47,7 @@ distance:
 graph:
   threshold: auto       # or a number in the metric's units (mean degrees per bone per frame)
   successor_factor: 7   # natural successor weight = 7 × the largest other out-weight (the report's 7)
+  auto_degree: 10       # threshold auto: at most 10 transitions per segment (big databases)
   prune: true           # keep the largest strongly connected component: no dead ends
   contact_aware: false  # penalise blends pairing a planted foot with a swinging one (docs/formats.md)
 

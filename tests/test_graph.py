@@ -17,6 +17,7 @@ from mgpipe.cli import main
 from mgpipe.distance import write_distances
 from mgpipe.errors import InputError
 from mgpipe.graph import (
+    AUTO_DEGREE,
     AUTO_QUANTILE,
     ZERO_FLOOR,
     auto_threshold,
@@ -227,7 +228,30 @@ def test_auto_threshold_reaches_coverage_when_possible(g):
     comps = nx.strongly_connected_components(nx.DiGraph(list(zip(s.tolist(), u.tolist()))))
     got = len(max(comps, key=len)) / nxt.size if s.size else 0
     assert got >= min(0.9, reach) - 1e-12
-    assert t >= np.quantile(d[~np.eye(nxt.size, dtype=bool)], AUTO_QUANTILE) - 1e-12
+    q = min(AUTO_QUANTILE, AUTO_DEGREE / max(nxt.size - 1, 1))  # the degree cap (inert here)
+    assert t >= np.quantile(d[~np.eye(nxt.size, dtype=bool)], q) - 1e-12
+
+
+def test_auto_degree_caps_the_transitions_per_segment():
+    """A fixed quantile gives q·(N − 1) transitions per segment, growing with the database; the
+    cap lowers the quantile to degree / (N − 1) (here 0.6 per segment against 0.003·299 ≈ 0.9)."""
+    rng = np.random.default_rng(5)
+    n = 300
+    x = rng.normal(size=(n, 4))
+    d = np.linalg.norm(x[:, None] - x[None], axis=-1)
+    nxt = np.append(np.arange(1, n), -1)
+    off = d[~np.eye(n, dtype=bool)]
+    t0, info0 = auto_threshold(d, nxt, coverage=0.0, degree=0)
+    assert info0["quantile"] == AUTO_QUANTILE and t0 == np.quantile(np.sort(off), AUTO_QUANTILE)
+    t1, info1 = auto_threshold(d, nxt, coverage=0.0, degree=0.6)
+    assert info1["quantile"] == pytest.approx(0.6 / (n - 1)) and t1 < t0
+    r = build_graph(
+        d, natural_next=nxt, threshold="auto", auto_coverage=0.0, auto_degree=0.6, prune=False
+    )
+    jumps = int((r.edges.dst != nxt[r.edges.src]).sum())
+    assert jumps / n <= 0.6 + 1e-9 < 0.003 * (n - 1)
+    # with the default cap (10 per segment) this small set keeps the plain quantile
+    assert auto_threshold(d, nxt, coverage=0.0)[0] == t0
 
 
 def test_errors():

@@ -41,6 +41,11 @@ ZERO_FLOOR = 1e-3  # d is floored at ZERO_FLOOR·t before w = 1/d²
 # connected)
 AUTO_QUANTILE = 0.003
 AUTO_COVERAGE = 0.90  # … and at least enough for the largest SCC to hold this node fraction
+# … but never a quantile giving more than this many transitions per segment: a fixed quantile's
+# out-degree grows with the database (0.3 % of 33,175 segments: 99 per node, and walks that take a
+# transition at nearly every segment skated 0.70–0.97× the median source in 2 of 5 seeds even
+# after the footskate cleanup; 10 per node: docs/design.md §2). Below 3,334 segments it is inert.
+AUTO_DEGREE = 10.0
 _BLOCK_CELLS = 1 << 22  # matrix cells per row block
 
 
@@ -362,10 +367,13 @@ def auto_threshold(
     quantile: float = AUTO_QUANTILE,
     coverage: float = AUTO_COVERAGE,
     pool: MinimaPool | None = None,
+    degree: float = AUTO_DEGREE,
 ) -> tuple[float, dict[str, Any]]:
     """Scale-free threshold: ``max(t_q, t_cover)``.
 
-    ``t_q`` is the ``quantile`` of the off-diagonal distances (enough transitions for variety);
+    ``t_q`` is the ``quantile`` of the off-diagonal distances (enough transitions for variety),
+    lowered to ``degree / (N − 1)`` where that is smaller (at most ``degree`` transitions per
+    segment on average, whatever the database's size; 0: no cap);
     ``t_cover`` is the smallest quantile level (0.1 % steps) whose graph, built by the same rules,
     has a largest SCC holding ``coverage`` of the nodes — found by doubling the level, then
     bisection (the largest SCC only grows with t). If no t reaches ``coverage`` (possible with
@@ -379,7 +387,11 @@ def auto_threshold(
         return float("inf"), {"rule": "single node", "quantile": 1.0, "coverage_reached": True}
     if local_minima and pool is None:
         pool = MinimaPool.of(dist, natural_next, self_edges)
+    if degree > 0 and n > 1:
+        quantile = min(quantile, degree / (n - 1))
     levels = np.round(np.arange(1, 1001) / 1000, 3)
+    if not np.isclose(levels, quantile, rtol=0, atol=1e-12).any():  # off the 0.1 % steps
+        levels = np.sort(np.append(levels, quantile))
     top = len(levels) - 1
 
     def t_at(k: int) -> float:
@@ -451,7 +463,7 @@ def auto_threshold(
     if sparse:
         check_radius(dist, t_at(k))
     return t_at(k), {
-        "rule": f"max(q{quantile:g}, smallest quantile with largest SCC >= {coverage:g})",
+        "rule": f"max(q{quantile:.3g}, smallest quantile with largest SCC >= {coverage:g})",
         "quantile": float(levels[k]),
         "probes": len(seen),
         "coverage_reached": bool(cover(k) >= coverage),
@@ -471,6 +483,7 @@ def build_graph(
     prune: bool = True,
     auto_quantile: float = AUTO_QUANTILE,
     auto_coverage: float = AUTO_COVERAGE,
+    auto_degree: float = AUTO_DEGREE,
 ) -> GraphResult:
     """The report's graph over ``dist`` (N×N array or dataset), pruned to its largest SCC."""
     if seg is not None:
@@ -512,11 +525,11 @@ def build_graph(
             raise InputError.of_option(
                 "--threshold", "expected --threshold a number or 'auto'", f"found {threshold!r}"
             )
-        if not (0 < auto_quantile <= 1 and 0 <= auto_coverage <= 1):
+        if not (0 < auto_quantile <= 1 and 0 <= auto_coverage <= 1 and auto_degree >= 0):
             raise InputError.of_option(
                 "--auto-quantile",
-                "expected 0 < --auto-quantile ≤ 1 and 0 ≤ --auto-coverage ≤ 1",
-                f"found {auto_quantile}, {auto_coverage}",
+                "expected 0 < --auto-quantile ≤ 1, 0 ≤ --auto-coverage ≤ 1, --auto-degree ≥ 0",
+                f"found {auto_quantile}, {auto_coverage}, {auto_degree}",
             )
         t, info = auto_threshold(
             dist,
@@ -526,6 +539,7 @@ def build_graph(
             quantile=auto_quantile,
             coverage=auto_coverage,
             pool=pool,
+            degree=auto_degree,
         )
     else:
         t = float(threshold)

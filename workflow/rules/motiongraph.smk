@@ -138,6 +138,7 @@ rule graph:
         args=opts(
             threshold=config["graph"]["threshold"],
             successor_factor=config["graph"]["successor_factor"],
+            auto_degree=config["graph"]["auto_degree"],
             no_prune=not config["graph"]["prune"],
             contact_aware=config["graph"]["contact_aware"],
         ),

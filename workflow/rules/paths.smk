@@ -216,6 +216,7 @@ use rule graph as path_study_graph with:
         args=lambda w: opts(
             threshold=w.graph_threshold,
             successor_factor=config["graph"]["successor_factor"],
+            auto_degree=config["graph"]["auto_degree"],
             no_prune=not config["graph"]["prune"],
         ),
         code=stage_hash("graph"),

@@ -54,6 +54,7 @@ use rule graph as study_graph with:
         args=lambda w: opts(
             threshold=w.graph_threshold,
             successor_factor=config["graph"]["successor_factor"],
+            auto_degree=config["graph"]["auto_degree"],
             no_prune=not config["graph"]["prune"],
             contact_aware=w.graph_contact_aware == "True",
         ),

@@ -152,6 +152,13 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 7
+      auto_degree:
+        description: >
+          threshold auto: at most this many transitions per segment on average (the quantile is
+          lowered for big databases; 0: no cap)
+        type: number
+        minimum: 0
+        default: 10
       prune:
         description: keep only the largest strongly connected component (no dead ends)
         type: boolean

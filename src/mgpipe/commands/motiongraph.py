@@ -10,6 +10,7 @@ from ..distance import METRICS, open_distances, parse_shard, parse_weights, writ
 from ..errors import InputError
 from ..graph import (
     AUTO_COVERAGE,
+    AUTO_DEGREE,
     AUTO_QUANTILE,
     SUCCESSOR_FACTOR,
     build_graph,
@@ -132,6 +133,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=fraction,
         default=AUTO_QUANTILE,
         help=f"auto: lower bound as a quantile of the distances (default {AUTO_QUANTILE})",
+    )
+    parser.add_argument(
+        "--auto-degree",
+        type=float,
+        default=AUTO_DEGREE,
+        help="auto: the quantile is lowered so that segments get at most this many transitions "
+        f"on average (default {AUTO_DEGREE:g}; 0: no cap; it matters from "
+        f"{int(AUTO_DEGREE / AUTO_QUANTILE) + 1:,} segments)",
     )
     parser.add_argument(
         "--auto-coverage",
@@ -270,6 +279,7 @@ def _graph(args: argparse.Namespace) -> int:
                 prune=args.prune,
                 auto_quantile=args.auto_quantile,
                 auto_coverage=args.auto_coverage,
+                auto_degree=args.auto_degree,
             )
         except InputError as err:
             if err.file is None and err.option is None:
