@@ -7,6 +7,7 @@ import functools
 import hashlib
 import os
 import sys
+from collections.abc import Collection
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -249,14 +250,17 @@ def write_segments(
     return read_segments(path)
 
 
-def read_segments(path: str | os.PathLike, frames: bool = True) -> Segments:
+def read_segments(path: str | os.PathLike, frames: bool | Collection[str] = True) -> Segments:
     """Read a segments file; ``frames=False`` leaves the per-frame arrays empty (T = 0) for stages
-    that need only the nodes (the graph), skipping most of the file's bytes."""
+    that need only the nodes (the graph), skipping most of the file's bytes; a collection of
+    names (``root_translation``, ``local_rotations``, ``positions``) reads only those (render
+    needs only the positions: at 1M frames the rotations are 0.7 GB of gzip)."""
     with open_h5(path, SEGMENTS_FORMAT, "segments", "mgpipe segment") as h5:
 
         def frame_data(name: str) -> np.ndarray:
             ds = h5[name]
-            return finite_array(h5, name) if frames else np.empty((0,) + ds.shape[1:], ds.dtype)
+            want = frames if isinstance(frames, bool) else name in frames
+            return finite_array(h5, name) if want else np.empty((0,) + ds.shape[1:], ds.dtype)
 
         attrs = h5.attrs
         asf = str_scalar(h5["skeleton_asf"])

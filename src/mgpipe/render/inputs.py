@@ -113,7 +113,7 @@ def load_inputs(
 ) -> RenderInputs:
     """Read every stage's output the figures use; the AMC is re-read so the figures show the
     file."""
-    seg = read_segments(segments)
+    seg = read_segments(segments, frames=("positions",))  # the figures use only the positions
     rows = sample_rows(seg.n)  # the auto threshold's sample: every row while N ≤ 2000
     with open_distances(distances) as dist_file:
         units, metric, src = dist_file.units, dist_file.metric, dist_file.distances
