@@ -351,10 +351,22 @@ def cleanup(
     legs = find_legs(rig)
     cols = {} if legs is None else {j: local_rotations[:, j] for j in leg_joints(legs)}
     new, root, report = clean_columns(
-        rig, limits, root_translation, cols, local_rotations.shape[0], contacts, fps,
-        blended=blended, scope=scope, ease_seconds=ease_seconds, meters_per_unit=meters_per_unit,
-        radius=radius, max_lower=max_lower, knee_sigma=knee_sigma, floor=floor,
-    )  # fmt: skip
+        rig,
+        limits,
+        root_translation,
+        cols,
+        local_rotations.shape[0],
+        contacts,
+        fps,
+        blended=blended,
+        scope=scope,
+        ease_seconds=ease_seconds,
+        meters_per_unit=meters_per_unit,
+        radius=radius,
+        max_lower=max_lower,
+        knee_sigma=knee_sigma,
+        floor=floor,
+    )
     out = local_rotations.copy()
     for j, q in new.items():
         out[:, j] = q
