@@ -32,7 +32,6 @@ What-ifs: ``--limits asf`` holds the legs to the ASF limits (widened per frame o
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import sys
 from pathlib import Path
@@ -48,18 +47,23 @@ from mgpipe.contacts import contact_points  # noqa: E402
 from mgpipe.footskate import (  # noqa: E402
     KNEE_SIGMA,
     MAX_LOWER_M,
-    cleanup,
+    cleanup_bounds,
     in_scope,
     plan_contacts,
-    source_floor,
-    source_limits,
     walk_labels,
 )
 from mgpipe.ik import chain_pose, dof_limits, find_legs, leg_reach, quat_to_matrix  # noqa: E402
 from mgpipe.kinematics import motion_positions  # noqa: E402
 from mgpipe.metrics import evaluate, path_contacts  # noqa: E402
 from mgpipe.segments import read_segments  # noqa: E402
-from mgpipe.synthesis import assemble, load_graph, plan_walk, read_path, write_outputs  # noqa: E402
+from mgpipe.synthesis import (  # noqa: E402
+    assemble,
+    clean_synthesis,
+    load_graph,
+    plan_walk,
+    read_path,
+    write_outputs,
+)
 
 CLASSES = (
     "unpinned/foot",
@@ -104,34 +108,22 @@ def decompose(name: str, seed: int, frames: int, work: Path, opts: argparse.Name
     seg = read_segments(seg_path)
     graph = load_graph(g_path, seg)
     rig = seg.rig
-    limits = dof_limits(seg.skeleton, rig)
-    if opts.limits == "sources":  # as mgpipe synthesize does
-        limits = source_limits(rig, limits, seg.local_rotations)
+    limits, floor = cleanup_bounds(seg)  # as mgpipe synthesize does ("sources")
+    if opts.limits == "asf":
+        limits = dof_limits(seg.skeleton, rig)
     elif opts.limits == "none":
         limits = [np.tile([-np.inf, np.inf], (len(lim), 1)) for lim in limits]
     idx = contact_points(rig.names, rig.parents)
-    floor = source_floor(seg.positions, seg.contacts, idx)
     walk = plan_walk(graph, seg, frames, seed)
     synth = assemble(seg, walk)
     labels = walk_labels(seg, walk)
-    q, rt, rep = cleanup(
-        rig,
-        limits,
-        synth.root_translation,
-        synth.local_rotations,
-        labels,
-        seg.fps,
-        blended=synth.blended,
-        scope="all",
-        meters_per_unit=seg.meters_per_unit,
-        floor=floor,
-        max_lower=opts.max_lower,
-        knee_sigma=opts.knee_sigma,
+    s2 = clean_synthesis(
+        seg, synth, "all", limits=limits, max_lower=opts.max_lower, knee_sigma=opts.knee_sigma
     )
-    s2 = dataclasses.replace(synth, local_rotations=q, root_translation=rt)
+    rep = s2.cleanup
     d = work / name / f"resid_{seed}"
     d.mkdir(parents=True, exist_ok=True)
-    write_outputs(d / "out.amc", seg, s2, path_tsv=d / "path.tsv", cleanup=rep)
+    write_outputs(d / "out.amc", seg, s2, path_tsv=d / "path.tsv")
     r = evaluate(d / "out.amc", asf, amcs, path=d / "path.tsv", fps=seg.fps)
     skel = parse_asf(asf)
     mpu = skel.meters_per_unit
@@ -141,7 +133,7 @@ def decompose(name: str, seed: int, frames: int, work: Path, opts: argparse.Name
     for a in amcs:
         pos = motion_positions(skel, parse_amc(a, skel), rig)
         src_lab[Path(a).stem] = clip_contacts(pos, rig.names, rig.parents, seg.fps, mpu)
-    n = q.shape[0]
+    n = s2.local_rotations.shape[0]
     met = path_contacts(read_path(d / "path.tsv"), src_lab, n, seg.fps)  # (N,2,2)
     pos = motion_positions(skel, parse_amc(d / "out.amc", skel), rig)
     pts = pos[:, idx.reshape(-1)].reshape(n, 2, 2, 3)  # ASF units

@@ -11,7 +11,6 @@ plots that foot's toe and heel over ±0.5 s: horizontal path (top view, cm) and 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -20,11 +19,10 @@ from footskate_table import REPO, build  # noqa: E402  (benchmarks/ is on sys.pa
 from matplotlib.figure import Figure
 
 from mgpipe.contacts import contact_points
-from mgpipe.footskate import cleanup, source_floor, source_limits, walk_labels
-from mgpipe.ik import dof_limits
+from mgpipe.footskate import walk_labels
 from mgpipe.kinematics import forward_kinematics
 from mgpipe.segments import read_segments
-from mgpipe.synthesis import assemble, load_graph, plan_walk
+from mgpipe.synthesis import assemble, clean_synthesis, load_graph, plan_walk
 
 
 def main() -> int:
@@ -42,19 +40,7 @@ def main() -> int:
     raw = assemble(seg, walk)
     labels = walk_labels(seg, walk)
     idx = contact_points(rig.names, rig.parents)
-    q, rt, _ = cleanup(
-        rig,
-        source_limits(rig, dof_limits(seg.skeleton, rig), seg.local_rotations),
-        raw.root_translation,
-        raw.local_rotations,
-        labels,
-        fps,
-        blended=raw.blended,
-        scope="all",
-        meters_per_unit=mpu,
-        floor=source_floor(seg.positions, seg.contacts, idx),
-    )
-    clean = dataclasses.replace(raw, local_rotations=q, root_translation=rt)
+    clean = clean_synthesis(seg, raw)
     pos = {
         name: forward_kinematics(rig, s.root_translation, s.local_rotations, rotations=False)[0]
         for name, s in (("raw blend", raw), ("cleaned", clean))

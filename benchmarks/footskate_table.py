@@ -16,7 +16,7 @@ dataset's clips. Columns (ratios: output / sources):
   step          largest root step / the largest over the sources
   knee          largest knee-angle speed (tibia dof) / the largest over the sources
   ground cm     lowest planted point of the output minus the sources' lowest planted point
-  changed       share of output frames the cleanup rewrote, and the cleanup's time
+  changed       share of output frames the cleanup rewrote; time s: the cleanup's (and its bounds')
   blended       share of output frames in a transition window (blend or inertialization)
 
 Targets (issue 12): planted/med ≤ 0.5, acc999 ≤ 1.2, step ≤ 1.2, knee ≤ 1.0, ground ≥ 0.
@@ -26,7 +26,6 @@ Needs ../shared/data for all but ``walk`` (the embedded data/walk).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import glob
 import os
 import sys
@@ -36,16 +35,22 @@ from pathlib import Path
 import numpy as np
 
 from mgpipe.acclaim import parse_amc, parse_asf
-from mgpipe.contacts import ContactPenalty, contact_points, window_labels
+from mgpipe.contacts import ContactPenalty, window_labels
 from mgpipe.distance import open_distances, write_distances
-from mgpipe.footskate import cleanup, source_floor, source_limits, walk_labels
 from mgpipe.graph import build_graph, write_graph
 from mgpipe.ik import dof_limits, find_legs
 from mgpipe.kinematics import Rig, motion_positions
 from mgpipe.metrics import evaluate, path_contacts
 from mgpipe.segments import read_segments, write_segments
 from mgpipe.store import convert
-from mgpipe.synthesis import assemble, load_graph, plan_walk, read_path, write_outputs
+from mgpipe.synthesis import (
+    assemble,
+    clean_synthesis,
+    load_graph,
+    plan_walk,
+    read_path,
+    write_outputs,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO.parent / "shared" / "data"
@@ -152,40 +157,23 @@ def main() -> int:
             seg_path, g_path, asf, amcs = build(name, work, ca == "on")
             seg = read_segments(seg_path)
             graph = load_graph(g_path, seg)
-            rig = seg.rig
-            limits = dof_limits(seg.skeleton, rig)
-            if not args.asf_limits:  # as mgpipe synthesize does
-                limits = source_limits(rig, limits, seg.local_rotations)
-            idx = contact_points(rig.names, rig.parents)
-            floor = source_floor(seg.positions, seg.contacts, idx)
+            # the ASF limits (widened per frame), or mgpipe synthesize's (the sources' range)
+            limits = dof_limits(seg.skeleton, seg.rig) if args.asf_limits else None
             src = None
             runs = [(s, t) for s in seeds for t in args.transitions.split(",")]
             for seed, tr in runs:
                 walk = plan_walk(graph, seg, args.frames, seed)
                 synth = assemble(seg, walk, transition=tr)
-                labels = walk_labels(seg, walk)
                 for variant in args.variants.split(","):
                     t0 = time.perf_counter()
-                    s2, frac, rep = synth, 0.0, None
+                    s2, frac = synth, 0.0
                     if variant != "off":
-                        q, rt, rep = cleanup(
-                            rig,
-                            limits,
-                            synth.root_translation,
-                            synth.local_rotations,
-                            labels,
-                            seg.fps,
-                            blended=synth.blended,
-                            scope=variant,
-                            meters_per_unit=seg.meters_per_unit,
-                            floor=floor,
-                        )
-                        s2 = dataclasses.replace(synth, local_rotations=q, root_translation=rt)
-                        frac = rep.changed.mean()
+                        s2 = clean_synthesis(seg, synth, variant, limits=limits)
+                        frac = s2.cleanup.changed.mean()
                     dt = time.perf_counter() - t0
                     d = work / name / f"out_{ca}_{seed}_{tr}_{variant}"
                     d.mkdir(exist_ok=True)
-                    write_outputs(d / "out.amc", seg, s2, path_tsv=d / "path.tsv", cleanup=rep)
+                    write_outputs(d / "out.amc", seg, s2, path_tsv=d / "path.tsv")
                     r = evaluate(d / "out.amc", asf, amcs, path=d / "path.tsv", fps=seg.fps)
                     if src is None:
                         src = _source_extremes(asf, amcs, r)

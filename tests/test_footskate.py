@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 from conftest import FIXTURES, dataset_file, dataset_files
@@ -26,11 +24,11 @@ from mgpipe.distance import compute_distances
 from mgpipe.footskate import (
     StreamCleanup,
     cleanup,
+    cleanup_bounds,
     ease_targets,
     in_scope,
     plan_contacts,
     source_floor,
-    source_limits,
     walk_labels,
 )
 from mgpipe.graph import build_graph, write_graph
@@ -45,7 +43,14 @@ from mgpipe.ik import (
 from mgpipe.kinematics import Rig, euler_matrices, forward_kinematics, motion_to_pose
 from mgpipe.metrics import evaluate
 from mgpipe.segments import write_segments
-from mgpipe.synthesis import assemble, load_graph, plan_walk, read_path, write_outputs
+from mgpipe.synthesis import (
+    assemble,
+    clean_synthesis,
+    load_graph,
+    plan_walk,
+    read_path,
+    write_outputs,
+)
 
 # ---- contact labels ----------------------------------------------------------------------------
 
@@ -261,27 +266,13 @@ def walker_synth(request, tmp_path_factory, converted):
     walk = plan_walk(load_graph(tmp / "graph.graphml", seg), seg, 3600, seed=1)
     synth = assemble(seg, walk)
     labels = walk_labels(seg, walk)
-    rig = seg.rig
-    idx = contact_points(rig.names, rig.parents)
     out = {}
-    limits = source_limits(rig, dof_limits(seg.skeleton, rig), seg.local_rotations)
+    limits, _ = cleanup_bounds(seg)
     for scope in ("seams", "all"):
-        q, rt, rep = cleanup(
-            rig,
-            limits,
-            synth.root_translation,
-            synth.local_rotations,
-            labels,
-            seg.fps,
-            blended=synth.blended,
-            scope=scope,
-            meters_per_unit=seg.meters_per_unit,
-            floor=source_floor(seg.positions, seg.contacts, idx),
-        )
-        clean = dataclasses.replace(synth, local_rotations=q, root_translation=rt)
+        clean = clean_synthesis(seg, synth, scope)  # as mgpipe synthesize cleans
         amc, tsv = tmp / f"{scope}.amc", tmp / f"{scope}.tsv"
-        write_outputs(amc, seg, clean, path_tsv=tsv, cleanup=rep)
-        out[scope] = {"synth": clean, "report": rep, "amc": amc, "tsv": tsv}
+        write_outputs(amc, seg, clean, path_tsv=tsv)
+        out[scope] = {"synth": clean, "report": clean.cleanup, "amc": amc, "tsv": tsv}
     raw_amc, raw_tsv = tmp / "raw.amc", tmp / "raw.tsv"
     write_outputs(raw_amc, seg, synth, path_tsv=raw_tsv)
     out["raw"] = {"synth": synth, "amc": raw_amc, "tsv": raw_tsv}

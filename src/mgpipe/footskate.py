@@ -84,6 +84,20 @@ def source_limits(
     return out
 
 
+def cleanup_bounds(segments) -> tuple[list[np.ndarray], np.ndarray | None]:
+    """The limits and floor a synthesis from ``segments`` is cleaned with: the ASF limits widened
+    to the sources' range (``source_limits``) and the sources' lowest planted heel and toe
+    (``source_floor``; None for a skeleton without contact points)."""
+    from .contacts import contact_points
+    from .ik import dof_limits
+
+    rig = segments.rig
+    limits = source_limits(rig, dof_limits(segments.skeleton, rig), segments.local_rotations)
+    idx = contact_points(rig.names, rig.parents)
+    floor = None if idx is None else source_floor(segments.positions, segment_labels(segments), idx)
+    return limits, floor
+
+
 def segment_labels(segments) -> np.ndarray:
     """(T, 2, 2) the segments' contact labels; for an older segments file without them, made now
     clip by clip by the same rule (``contacts.clip_contacts``)."""

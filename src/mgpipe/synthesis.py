@@ -581,19 +581,23 @@ def synthesize(
     return synth if foot_cleanup is None else clean_synthesis(segments, synth, foot_cleanup)
 
 
-def clean_synthesis(segments: Segments, synth: Synthesis, scope: str = "all") -> Synthesis:
+def clean_synthesis(
+    segments: Segments,
+    synth: Synthesis,
+    scope: str = "all",
+    *,
+    limits: list[np.ndarray] | None = None,
+    **options,
+) -> Synthesis:
     """An in-memory synthesis with its planted feet pinned (``footskate.cleanup``): the frames
-    ``cleaned_chunks`` streams for the same walk."""
-    from .contacts import contact_points
-    from .footskate import cleanup, segment_labels, source_floor, source_limits, walk_labels
-    from .ik import dof_limits
+    ``cleaned_chunks`` streams for the same walk. ``limits`` (default: ``cleanup_bounds``'s) and
+    ``options`` (``max_lower``, ``knee_sigma``, …) are for experiments."""
+    from .footskate import cleanup, cleanup_bounds, walk_labels
 
-    rig = segments.rig
-    idx = contact_points(rig.names, rig.parents)
-    floor = None if idx is None else source_floor(segments.positions, segment_labels(segments), idx)
+    bounds, floor = cleanup_bounds(segments)
     q, t, report = cleanup(
-        rig,
-        source_limits(rig, dof_limits(segments.skeleton, rig), segments.local_rotations),
+        segments.rig,
+        bounds if limits is None else limits,
         synth.root_translation,
         synth.local_rotations,
         walk_labels(segments, synth.walk),
@@ -602,6 +606,7 @@ def clean_synthesis(segments: Segments, synth: Synthesis, scope: str = "all") ->
         scope=scope,
         meters_per_unit=segments.meters_per_unit,
         floor=floor,
+        **options,
     )
     return dataclasses.replace(synth, root_translation=t, local_rotations=q, cleanup=report)
 
@@ -941,16 +946,13 @@ def cleaned_chunks(
     ``assemble_chunks``'s ``on_steps`` does); each chunk's contact labels come from them
     (``contacts.chunk_contacts``). Yields the cleaned frames, with what changed, as they are final.
     """
-    from .contacts import chunk_contacts, contact_points
-    from .footskate import StreamCleanup, segment_labels, source_floor, source_limits
-    from .ik import dof_limits
+    from .contacts import chunk_contacts
+    from .footskate import StreamCleanup, cleanup_bounds, segment_labels
 
-    rig = segments.rig
-    idx = contact_points(rig.names, rig.parents)
-    floor = None if idx is None else source_floor(segments.positions, segment_labels(segments), idx)
+    limits, floor = cleanup_bounds(segments)
     stream = StreamCleanup(
-        rig,
-        source_limits(rig, dof_limits(segments.skeleton, rig), segments.local_rotations),
+        segments.rig,
+        limits,
         segments.fps,
         meters_per_unit=segments.meters_per_unit,
         scope=scope,
