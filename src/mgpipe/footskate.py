@@ -462,7 +462,7 @@ def _cleanup(
         k = np.flatnonzero(plan.contact)
         if k.size:
             w = plan.ankle[k] - pose["p_hip"][k]
-            reach = leg_reach(rig, leg, m[leg.tibia][k])
+            reach = leg_reach(rig, leg, m[leg.tibia][k], r_rel=pose["r_tibia"][k])
             flat = np.hypot(w[:, 0], w[:, 2])
             drop = -w[:, 1] - np.sqrt(np.maximum(reach**2 - flat**2, 0.0))
             # a pin out of reach even straight below the hip is let go (the foot gives): lowering

@@ -277,26 +277,33 @@ def _knee_distance(x: np.ndarray, x_src: np.ndarray, x_min_bend: float, x_soft: 
     return np.where(x <= start, x, np.where(band > 1e-12, soft, top))
 
 
-def _bend_side(phi: np.ndarray, m_tibia: np.ndarray, seq: str, lim: np.ndarray) -> np.ndarray:
+def _bend_side(phi: np.ndarray, ang_tibia: np.ndarray, seq: str, lim: np.ndarray) -> np.ndarray:
     """±1: which of the two knee solutions bends the knee the natural way.
 
     The straight knee is at Δ = φ; a knee is bent to one side of it, and at (or near) straight
     the "current side" is ambiguous — choosing it per frame would flip the knee backwards. For a
     1-dof knee the natural side is towards the middle of its ASF limits (CMU: flexion, rx > 0);
-    without limits, the side most frames are on.
+    without limits, the side most frames are on. ``ang_tibia``: the knee's dof angles (K, dofs).
     """
     side = np.where(phi > 0, -1.0, 1.0)  # the current side
     if len(seq) == 1 and np.all(np.isfinite(lim[0])):
-        straight = euler_angles(m_tibia, seq)[:, 0] + phi
+        straight = ang_tibia[:, 0] + phi
         return np.where(0.5 * (lim[0, 0] + lim[0, 1]) >= straight, 1.0, -1.0)
     return np.full(phi.shape, 1.0 if side.sum() >= 0 else -1.0)
 
 
-def leg_reach(rig: Rig, leg: Leg, m_tibia: np.ndarray, bend: float = MIN_BEND + SOFT_BAND):
+def leg_reach(
+    rig: Rig,
+    leg: Leg,
+    m_tibia: np.ndarray,
+    bend: float = MIN_BEND + SOFT_BAND,
+    r_rel: np.ndarray | None = None,
+) -> np.ndarray:
     """(K,) hip–ankle distance with the knee bent ``bend`` radians short of straight, for the
-    tibia poses ``m_tibia`` (K,3,3): how far the ankle reaches before the knee eases."""
+    tibia poses ``m_tibia`` (K,3,3): how far the ankle reaches before the knee eases.
+    ``r_rel``: ``chain_pose``'s ``r_tibia`` of these frames, when the caller has it."""
     f, t = rig.offsets[leg.femur], rig.offsets[leg.tibia]
-    c0, rho, _ = _knee_terms(rig, leg, m_tibia)
+    c0, rho, _ = _knee_terms(rig, leg, m_tibia, r_rel)
     return np.sqrt(np.maximum(f @ f + t @ t + 2.0 * (c0 + rho * np.cos(bend)), 0.0))
 
 
@@ -363,14 +370,14 @@ def solve_leg(
     x_src = np.cos(phi)  # Δ = 0: the current knee
     x = _knee_distance(x, x_src, float(np.cos(MIN_BEND)), float(np.cos(MIN_BEND + SOFT_BAND)))
     psi = np.arccos(np.clip(x, -1.0, 1.0))
-    side = _bend_side(phi, m[leg.tibia], seq_t, limits[leg.tibia])
+    ang_src = euler_angles(m[leg.tibia], seq_t)
+    side = _bend_side(phi, ang_src, seq_t, limits[leg.tibia])
     delta = phi + side * psi
     delta = _wrap(delta)
     if knee_filter is not None:
         delta = knee_filter(delta)
     # tibia: M' = M · R_e(Δ), clamped (1-dof: the angle itself)
     m_t = _post_turn(m[leg.tibia], _E[seq_t[0]], delta)
-    ang_src = euler_angles(m[leg.tibia], seq_t)
     ang = _clamp(euler_angles(m_t, seq_t), ang_src, limits[leg.tibia])
     m_t = euler_matrices(seq_t, ang)
     ang_t = ang

@@ -77,7 +77,7 @@ use rule synthesize as study_synthesize with:
             frames=config["synthesis"]["frames"],
             seed=w.synthesis_seed,
             foot_cleanup="all" if w.synthesis_foot_cleanup == "True" else "off",
-            transition=None if w.synthesis_transition == "blend" else w.synthesis_transition,
+            transition=w.synthesis_transition,
         ),
         code=stage_hash("synthesize"),
 

@@ -25,11 +25,7 @@ rule synthesize:
             frames=config["synthesis"]["frames"],
             seed=config["synthesis"]["seed"],
             foot_cleanup="all" if config["synthesis"]["foot_cleanup"] else "off",
-            transition=(
-                None
-                if config["synthesis"]["transition"] == "blend"
-                else config["synthesis"]["transition"]
-            ),
+            transition=config["synthesis"]["transition"],
         ),
         code=stage_hash("synthesize"),
     shell:

@@ -65,8 +65,7 @@ def follow_options(config: Mapping[str, Any], **override: Any) -> dict[str, Any]
     (``synthesis.foot_cleanup``, ``synthesis.transition``)."""
     out = {k: config["follow"][k] for k in FOLLOW_KEYS}
     out["foot_cleanup"] = "all" if config["synthesis"]["foot_cleanup"] else "off"
-    if config["synthesis"]["transition"] != "blend":  # the default: no option (same commands)
-        out["transition"] = config["synthesis"]["transition"]
+    out["transition"] = config["synthesis"]["transition"]
     out.update({k: v for k, v in override.items() if v is not None})
     return out
 
