@@ -24,15 +24,15 @@ from pathlib import Path
 
 import numpy as np
 
-from mgpipe.distance import compute_distances
-from mgpipe.follow import FollowParams, plan_follow
-from mgpipe.graph import build_graph, write_graph
-from mgpipe.ground_path import follow_metrics, load_path
-from mgpipe.kinematics import forward_kinematics
-from mgpipe.metrics import motion_metrics
-from mgpipe.segments import write_segments
-from mgpipe.store import convert
-from mgpipe.synthesis import assemble, load_graph, plan_walk, write_outputs
+from mgpipe.evaluate.metrics import motion_metrics
+from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.segments import write_segments
+from mgpipe.io.store import convert
+from mgpipe.motion.kinematics import forward_kinematics
+from mgpipe.synth.follow import FollowParams, plan_follow
+from mgpipe.synth.ground_path import follow_metrics, load_path
+from mgpipe.synth.synthesis import assemble, load_graph, plan_walk, write_outputs
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO.parent / "shared" / "data"

@@ -22,14 +22,14 @@ from pathlib import Path
 
 from common import DATA, best, interleaved  # noqa: E402  (benchmarks/ is on sys.path when run)
 
-from mgpipe.acclaim import write_amc
-from mgpipe.distance import compute_distances
-from mgpipe.footskate import cleanup, walk_labels
-from mgpipe.graph import build_graph, write_graph
-from mgpipe.ik import dof_limits
-from mgpipe.segments import read_segments, write_segments
-from mgpipe.store import convert
-from mgpipe.synthesis import (
+from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.segments import read_segments, write_segments
+from mgpipe.io.acclaim import write_amc
+from mgpipe.io.store import convert
+from mgpipe.motion.ik import dof_limits
+from mgpipe.synth.footskate import cleanup, walk_labels
+from mgpipe.synth.synthesis import (
     AMC_DECIMALS,
     assemble,
     load_graph,

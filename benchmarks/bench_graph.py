@@ -7,7 +7,7 @@ Run: python benchmarks/bench_graph.py [--full]   (real-data parts need ../shared
 (b) CMU 01_01 alone at L=10, Nb=5 (≥ 235 nodes)                           [target < 0.5 s]
 (c) peak memory (ru_maxrss of a child process) for 20 000 synthetic segments, distances streamed
     to HDF5 and the graph built from that file                             [target < 4 GB]
-(d) reading a graph back (``--read``): mgpipe.graphml's fast path (read + checks into the walk
+(d) reading a graph back (``--read``): mgpipe.io.graphml's fast path (read + checks into the walk
     graph, ``synthesis.load_graph``) against networkx's ``read_graphml`` and a plain
     ElementTree.iterparse of the edges, in one process: the embedded walk at L=30, a synthetic
     graph of ~300 k edges, and any GRAPHML given (the 1M-frame database's: its networkx
@@ -33,11 +33,11 @@ import numpy as np
 from common import DATA, best  # noqa: E402  (benchmarks/ is on sys.path when run)
 from scipy.spatial.transform import Rotation
 
-from mgpipe.distance import DistancePlan, compute_distances, root_tilt, write_distances
-from mgpipe.graph import build_graph, write_graph
-from mgpipe.kinematics import Rig
-from mgpipe.segments import Segments, write_segments
-from mgpipe.store import convert
+from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.distance import DistancePlan, compute_distances, root_tilt, write_distances
+from mgpipe.graph.segments import Segments, write_segments
+from mgpipe.io.store import convert
+from mgpipe.motion.kinematics import Rig
 
 
 def naive_joint_angle(seg: Segments, pairs: list[tuple[int, int]]) -> float:
@@ -126,7 +126,7 @@ def synthetic_segments(n: int, length: int = 30, blend: int = 10, seed: int = 0)
     asf = DATA / "walker_fwd3" / "walker.ASF"
     if not asf.exists():
         asf = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "tiny.asf"
-    from mgpipe.acclaim import parse_asf
+    from mgpipe.io.acclaim import parse_asf
 
     skel = parse_asf(asf)
     rig = Rig.from_skeleton(skel)
@@ -150,7 +150,7 @@ def synthetic_segments(n: int, length: int = 30, blend: int = 10, seed: int = 0)
     starts = np.concatenate([np.arange(k) * length for k in np.bincount(seg_clip)])
     stops = starts + length
     pos = rng.normal(0, 10, (frames, j, 3))
-    from mgpipe.acclaim import Motion
+    from mgpipe.core.skeleton import Motion
 
     tmpl = Motion(np.zeros((0, 0)), [], [], [], np.zeros(0, dtype=np.int64))
     return Segments(
@@ -192,7 +192,7 @@ def child(mode: str, n: int, out: str, rows: int) -> None:
         metric = mode.split(":")[1]
         if rows < n:  # partial run: same blocks, same memory profile, fewer rows
             plan = DistancePlan(seg, metric, {})
-            from mgpipe.distance import iter_blocks
+            from mgpipe.graph.distance import iter_blocks
 
             done = 0
             for _a, b, _d, _r in iter_blocks(plan, None, False):
@@ -272,7 +272,7 @@ def iterparse_edges(path: Path) -> int:
 
 def synthetic_graph(tmp: Path, n: int = 3000, degree: int = 100) -> tuple[Path, Segments]:
     """A random graph of ~n·degree edges written by write_graph (the read benchmark's mid case)."""
-    from mgpipe.graph import Edges, GraphResult
+    from mgpipe.graph.build import Edges, GraphResult
 
     seg = synthetic_segments(n, length=4, blend=2)
     rng = np.random.default_rng(0)
@@ -289,8 +289,8 @@ def synthetic_graph(tmp: Path, n: int = 3000, degree: int = 100) -> tuple[Path, 
 def read_case(label: str, path: Path, seg: Segments) -> None:
     import networkx as nx
 
-    from mgpipe.graphml import read_graph_arrays
-    from mgpipe.synthesis import load_graph
+    from mgpipe.io.graphml import read_graph_arrays
+    from mgpipe.synth.synthesis import load_graph
 
     rep = 3 if path.stat().st_size < 1e8 else 1
     g = read_graph_arrays(path)
@@ -307,8 +307,8 @@ def read_case(label: str, path: Path, seg: Segments) -> None:
 
 
 def read_benchmark(tmp: Path, extra: list[str]) -> None:
-    from mgpipe.distance import compute_distances as cd
-    from mgpipe.segments import read_segments
+    from mgpipe.graph.distance import compute_distances as cd
+    from mgpipe.graph.segments import read_segments
 
     print(f"(d) reading a graph (load {os.getloadavg()[0]:.2f}):")
     walk = Path(__file__).resolve().parents[1] / "data" / "walk"

@@ -25,14 +25,15 @@ from pathlib import Path
 import numpy as np
 from common import DATA  # noqa: E402  (benchmarks/ is on sys.path when run)
 
-from mgpipe.distance import open_distances, write_distances
-from mgpipe.graph import build_graph, write_graph
-from mgpipe.metrics import evaluate
-from mgpipe.mirror import MIRROR_SUFFIX
-from mgpipe.retarget import fit_report
-from mgpipe.segments import read_segments, write_segments
-from mgpipe.store import convert
-from mgpipe.synthesis import load_graph, read_path, synthesize, write_outputs
+from mgpipe.evaluate.metrics import evaluate
+from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.distance import open_distances, write_distances
+from mgpipe.graph.segments import read_segments, write_segments
+from mgpipe.io.acclaim import parse_asf
+from mgpipe.io.store import convert
+from mgpipe.motion.mirror import MIRROR_SUFFIX
+from mgpipe.motion.retarget import fit_report
+from mgpipe.synth.synthesis import load_graph, read_path, synthesize, write_outputs
 
 L, NB = 30, 10
 
@@ -143,7 +144,7 @@ def main() -> None:
     work = Path(args.work)
     subs = subjects(root)
     target_asf = subs[args.target][0]
-    fits = fit_report([a for a, _ in subs.values()], target_asf)
+    fits = fit_report([parse_asf(a) for a, _ in subs.values()], parse_asf(target_asf))
     misfit = {Path(p).parent.name: why for p, why in fits if why}
     print(f"pool onto {target_asf.name}: {len(subs) - len(misfit)} of {len(subs)} subjects fit")
     for s, why in misfit.items():

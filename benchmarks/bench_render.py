@@ -18,7 +18,7 @@ from pathlib import Path
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-from mgpipe.cli import main as mgpipe  # noqa: E402
+from mgpipe.cli.main import main as mgpipe  # noqa: E402
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 
@@ -69,7 +69,7 @@ def main() -> int:
         "--keep", help="write the rendered outputs here (default: a temporary directory)"
     )
     args = ap.parse_args()
-    from mgpipe.render import load_inputs, render_all
+    from mgpipe.viz.render import load_inputs, render_all
 
     ds = args.dataset
     with tempfile.TemporaryDirectory() as tmp:

@@ -43,15 +43,15 @@ def _usage() -> dict:
 
 def child(args: list[str]) -> None:
     """One stage in this fresh process; prints one JSON line."""
-    from mgpipe.distance import write_distances
-    from mgpipe.graph import build_graph
-    from mgpipe.segments import read_segments
-    from mgpipe.sparse import write_sparse
+    from mgpipe.graph.build import build_graph
+    from mgpipe.graph.distance import write_distances
+    from mgpipe.graph.segments import read_segments
+    from mgpipe.graph.sparse import write_sparse
 
     mode, seg_path, metric, out, rows, keep = args
     t = time.perf_counter()
     if mode == "graph":
-        from mgpipe.distance import open_distances
+        from mgpipe.graph.distance import open_distances
 
         seg = read_segments(seg_path, frames=False)
         with open_distances(out) as df:
@@ -126,9 +126,9 @@ def table(db: Path, sizes: list[int], dense_rows: int, keep: float) -> None:
 
 def bounds(seg_path: Path, rows: int = 300) -> None:
     """Candidates per true pair of each lower bound, on ``rows`` evenly spaced rows."""
-    from mgpipe.distance import DistancePlan, sample_rows
-    from mgpipe.segments import read_segments
-    from mgpipe.sparse import bone_features, pivot_features
+    from mgpipe.graph.distance import DistancePlan, sample_rows
+    from mgpipe.graph.segments import read_segments
+    from mgpipe.graph.sparse import bone_features, pivot_features
 
     seg = read_segments(seg_path)
     n = seg.n
@@ -194,7 +194,7 @@ def main(argv: list[str]) -> int:
         return 0
     import argparse
 
-    from mgpipe.sparse import KEEP_QUANTILE
+    from mgpipe.graph.sparse import KEEP_QUANTILE
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("db", type=Path)

@@ -18,14 +18,14 @@ import tempfile
 import time
 from pathlib import Path
 
-from mgpipe.acclaim import write_amc
-from mgpipe.blend import align, blend, blend_weights
-from mgpipe.bvh import write_bvh
-from mgpipe.distance import compute_distances
-from mgpipe.graph import build_graph, write_graph
-from mgpipe.segments import read_segments, write_segments
-from mgpipe.store import convert
-from mgpipe.synthesis import AMC_DECIMALS, assemble, load_graph, plan_walk, to_motion
+from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.segments import read_segments, write_segments
+from mgpipe.io.acclaim import write_amc
+from mgpipe.io.bvh import write_bvh
+from mgpipe.io.store import convert
+from mgpipe.motion.blend import align, blend, blend_weights
+from mgpipe.synth.synthesis import AMC_DECIMALS, assemble, load_graph, plan_walk, to_motion
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 

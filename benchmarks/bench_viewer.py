@@ -8,7 +8,7 @@ Inputs: results/walk/segments.h5 + results/walk.amc + path.tsv from a workflow r
 else the real stages on the embedded data/walk in a temporary directory (L=30, Nb=10, seed 0; a
 20 s and a 60 s walk). Variants, each on the 20 s walk at 30 embedded frames per second:
 
-- ``player``  mgpipe.viewer: plotly.js inlined, data once as JSON, the clock picks the frame.
+- ``player``  mgpipe.viz.viewer: plotly.js inlined, data once as JSON, the clock picks the frame.
 - ``frames``  plotly's own animation: one plotly frame per embedded frame, play button + slider.
 - ``gl3d``    the player with plotly's gl3d partial bundle (npm plotly.js-gl3d-dist-min, given by
   --gl3d-bundle; it has no bar trace, so the timeline's bars are left out).
@@ -33,7 +33,7 @@ from pathlib import Path
 
 from common import best
 
-from mgpipe.cli import main as mgpipe
+from mgpipe.cli.main import main as mgpipe
 
 REPO = Path(__file__).resolve().parents[1]
 WALK = REPO / "data" / "walk"
@@ -72,7 +72,7 @@ def plotly_frames_page(m, fps_view: float = 30.0) -> str:
     import numpy as np
     import plotly.io as pio
 
-    from mgpipe import viewer as v
+    from mgpipe.viz import viewer as v
 
     data = v.viewer_data(m, fps_view)
     fig = v.scene_figure(data, m)
@@ -126,7 +126,7 @@ def k3d_page(m, fps_view: float = 30.0) -> str:
     import k3d
     import numpy as np
 
-    from mgpipe import viewer as v
+    from mgpipe.viz import viewer as v
 
     data = v.viewer_data(m, fps_view)
     q = np.asarray(data["positions"], dtype=np.float32).reshape(len(data["frames"]), -1, 3) * 1e-4
@@ -218,7 +218,7 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=5.0, help="playback measured (default 5)")
     ap.add_argument("--keep", help="write the pages here (default: a temporary directory)")
     args = ap.parse_args()
-    from mgpipe import viewer as v
+    from mgpipe.viz import viewer as v
 
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)

@@ -42,9 +42,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from footskate_table import REPO, build  # noqa: E402
 
-from mgpipe.acclaim import parse_amc, parse_asf  # noqa: E402
-from mgpipe.contacts import contact_points  # noqa: E402
-from mgpipe.footskate import (  # noqa: E402
+from mgpipe.evaluate.metrics import evaluate, path_contacts  # noqa: E402
+from mgpipe.graph.segments import read_segments  # noqa: E402
+from mgpipe.io.acclaim import parse_amc, parse_asf  # noqa: E402
+from mgpipe.motion.contacts import contact_points  # noqa: E402
+from mgpipe.motion.ik import chain_pose, dof_limits, find_legs, leg_reach, quat_to_matrix  # noqa: E402
+from mgpipe.motion.kinematics import motion_positions  # noqa: E402
+from mgpipe.synth.footskate import (
     KNEE_SIGMA,
     MAX_LOWER_M,
     cleanup_bounds,
@@ -52,11 +56,7 @@ from mgpipe.footskate import (  # noqa: E402
     plan_contacts,
     walk_labels,
 )
-from mgpipe.ik import chain_pose, dof_limits, find_legs, leg_reach, quat_to_matrix  # noqa: E402
-from mgpipe.kinematics import motion_positions  # noqa: E402
-from mgpipe.metrics import evaluate, path_contacts  # noqa: E402
-from mgpipe.segments import read_segments  # noqa: E402
-from mgpipe.synthesis import (  # noqa: E402
+from mgpipe.synth.synthesis import (
     assemble,
     clean_synthesis,
     load_graph,
@@ -127,7 +127,7 @@ def decompose(name: str, seed: int, frames: int, work: Path, opts: argparse.Name
     r = evaluate(d / "out.amc", asf, amcs, path=d / "path.tsv", fps=seg.fps)
     skel = parse_asf(asf)
     mpu = skel.meters_per_unit
-    from mgpipe.contacts import clip_contacts
+    from mgpipe.motion.contacts import clip_contacts
 
     src_lab = {}
     for a in amcs:

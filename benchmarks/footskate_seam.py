@@ -18,11 +18,11 @@ import numpy as np
 from footskate_table import REPO, build  # noqa: E402  (benchmarks/ is on sys.path when run)
 from matplotlib.figure import Figure
 
-from mgpipe.contacts import contact_points
-from mgpipe.footskate import walk_labels
-from mgpipe.kinematics import forward_kinematics
-from mgpipe.segments import read_segments
-from mgpipe.synthesis import assemble, clean_synthesis, load_graph, plan_walk
+from mgpipe.graph.segments import read_segments
+from mgpipe.motion.contacts import contact_points
+from mgpipe.motion.kinematics import forward_kinematics
+from mgpipe.synth.footskate import walk_labels
+from mgpipe.synth.synthesis import assemble, clean_synthesis, load_graph, plan_walk
 
 
 def main() -> int:

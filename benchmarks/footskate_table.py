@@ -34,16 +34,16 @@ from pathlib import Path
 
 import numpy as np
 
-from mgpipe.acclaim import parse_amc, parse_asf
-from mgpipe.contacts import ContactPenalty, window_labels
-from mgpipe.distance import open_distances, write_distances
-from mgpipe.graph import build_graph, write_graph
-from mgpipe.ik import dof_limits, find_legs
-from mgpipe.kinematics import Rig, motion_positions
-from mgpipe.metrics import evaluate, path_contacts
-from mgpipe.segments import read_segments, write_segments
-from mgpipe.store import convert
-from mgpipe.synthesis import (
+from mgpipe.evaluate.metrics import evaluate, path_contacts
+from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.distance import open_distances, write_distances
+from mgpipe.graph.segments import read_segments, write_segments
+from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.store import convert
+from mgpipe.motion.contacts import ContactPenalty, window_labels
+from mgpipe.motion.ik import dof_limits, find_legs
+from mgpipe.motion.kinematics import Rig, motion_positions
+from mgpipe.synth.synthesis import (
     assemble,
     clean_synthesis,
     load_graph,
@@ -92,7 +92,7 @@ def build(name: str, work: Path, contact_aware: bool) -> tuple[Path, Path, Path,
         with open_distances(out / "distances.h5") as df:
             dist = df.distances[()]
         if contact_aware:
-            from mgpipe.contacts import CONTACT_PENALTY
+            from mgpipe.motion.contacts import CONTACT_PENALTY
 
             first, last = window_labels(seg.contacts, seg.seg_row_start, seg.seg_row_stop, 10)
             dist = ContactPenalty(dist, first, last, CONTACT_PENALTY)
@@ -117,7 +117,7 @@ def knee_and_ground(amc: Path, asf: Path, labels: np.ndarray | None) -> tuple[fl
         speed = float(np.degrees(speed))
     low = float("nan")
     if labels is not None and labels.any() and legs:
-        from mgpipe.contacts import contact_points
+        from mgpipe.motion.contacts import contact_points
 
         pos = motion_positions(skel, m, rig) * skel.meters_per_unit
         idx = contact_points(rig.names, rig.parents).reshape(-1)
@@ -197,7 +197,7 @@ def main() -> int:
 
 def _source_extremes(asf: Path, amcs: list[str], report: dict) -> dict:
     """The sources' largest knee speed, lowest planted point and per-clip labels."""
-    from mgpipe.contacts import clip_contacts
+    from mgpipe.motion.contacts import clip_contacts
 
     skel = parse_asf(asf)
     rig = Rig.from_skeleton(skel)

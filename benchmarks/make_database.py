@@ -9,7 +9,7 @@ Source: the 14 clips of ../shared/data/walker_fwd3 and walker_back_side (one sub
 skeleton ``walker.ASF``, 42,818 frames of forward, backward and sideways walking at 120 fps).
 Each clip is resampled at S playback speeds evenly spaced in 0.8…1.2× (S = the fewest that reach
 ``--frames``; 23 for one million): output frame k is the source at time k·speed, root position
-interpolated linearly and every joint's local rotation by slerp (mgpipe.blend.slerp), then
+interpolated linearly and every joint's local rotation by slerp (mgpipe.motion.blend.slerp), then
 written back as AMC channels (``pose_to_channels``) and converted like any clip
 (``store.write_clip``: FK once). Clips are taken speed by speed, clip by clip, and the last one is
 cut so the database has exactly ``--frames`` frames. Output: ``OUT_DIR/clips/*.h5`` and
@@ -27,11 +27,11 @@ from pathlib import Path
 import numpy as np
 from common import DATA
 
-from mgpipe.acclaim import parse_amc, parse_asf
-from mgpipe.blend import slerp
-from mgpipe.kinematics import Rig, motion_to_pose, pose_to_channels
-from mgpipe.segments import write_segments
-from mgpipe.store import write_clip
+from mgpipe.graph.segments import write_segments
+from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.store import write_clip
+from mgpipe.motion.blend import slerp
+from mgpipe.motion.kinematics import Rig, motion_to_pose, pose_to_channels
 
 SOURCES = ("walker_fwd3", "walker_back_side")
 
@@ -70,8 +70,8 @@ def speeds_for(total: int, source_frames: int) -> np.ndarray:
 
 def export_amc(out: Path, speeds: list[str]) -> None:
     """AMC files of the database's clips at ``speeds`` (suffix of their names, e.g. 0.8000)."""
-    from mgpipe.acclaim import write_amc
-    from mgpipe.store import read_clip
+    from mgpipe.io.acclaim import write_amc
+    from mgpipe.io.store import read_clip
 
     (out / "amc").mkdir(exist_ok=True)
     done = 0

@@ -56,7 +56,7 @@ def tiny_amc() -> Path:
 def converted(tmp_path_factory) -> Callable[[str], list[Path]]:
     """name → that dataset's clips converted to HDF5 (``{amc stem}.h5``, in file order), each
     dataset once per test session."""
-    from mgpipe.store import convert
+    from mgpipe.io.store import convert
 
     made: dict[str, list[Path]] = {}
 

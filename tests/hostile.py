@@ -44,7 +44,7 @@ def walk_amc(n: int, phase: float, turn: float) -> str:
 
 def run(argv: list[str]) -> int:
     """``mgpipe ARGV`` in this process; returns the exit status."""
-    from mgpipe.cli import main
+    from mgpipe.cli.main import main
 
     return main([str(a) for a in argv])
 

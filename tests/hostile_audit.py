@@ -43,7 +43,9 @@ HERE = Path(__file__).resolve().parent
 FIXTURES = HERE / "fixtures"
 DATA = HERE.parents[0].parent / "shared" / "data"
 WALK = DATA / "cmu16_walk"
-MGPIPE = str(Path(sys.executable).parent / "mgpipe")  # --src DIR: python -m mgpipe.cli from DIR
+MGPIPE = str(
+    Path(sys.executable).parent / "mgpipe"
+)  # --src DIR: python -m mgpipe.cli.main from DIR
 ERROR_FORMS = (
     re.compile(r"^ERROR (?P<file>[^\s:][^:]*):(?P<line>\d+): \S.*$"),
     re.compile(r"^ERROR (?P<file>[^\s:][^:]*): \S.*$"),
@@ -1246,8 +1248,8 @@ def run_case(case: Case, base: Path, work: Path, k: int) -> list[str] | None:
 
 
 def fuzz(n: int, verbose: bool) -> dict[str, int]:
-    from mgpipe.acclaim import parse_amc, parse_asf, parse_asf_text
-    from mgpipe.errors import InputError
+    from mgpipe.core.errors import InputError
+    from mgpipe.io.acclaim import parse_amc, parse_asf, parse_asf_text
 
     rng = random.Random(20260611)
     tiny = parse_asf(FIXTURES / "tiny.asf")
@@ -1323,7 +1325,7 @@ def main() -> int:
         src = str(Path(args.src).resolve())
         os.environ["PYTHONPATH"] = src
         sys.path.insert(0, src)
-        MGPIPE = f"{sys.executable} -m mgpipe.cli"
+        MGPIPE = f"{sys.executable} -m mgpipe.cli.main"
     if not WALK.exists():
         print(f"needs {WALK}", file=sys.stderr)
         return 2

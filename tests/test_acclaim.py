@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from conftest import FIXTURES
 
-from mgpipe.acclaim import format_amc, parse_amc, parse_amc_baseline, parse_asf, write_amc
-from mgpipe.errors import InputError
+from mgpipe.core.errors import InputError
+from mgpipe.io.acclaim import format_amc, parse_amc, parse_amc_baseline, parse_asf, write_amc
 
 ASF = (FIXTURES / "tiny.asf").read_text()
 AMC = (FIXTURES / "tiny.amc").read_text()

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from hostile import ERROR_LINE, run
 
-from mgpipe.store import FORMAT_VERSION
+from mgpipe.io.store import FORMAT_VERSION
 
-MGPIPE = [sys.executable, "-m", "mgpipe.cli"]
+MGPIPE = [sys.executable, "-m", "mgpipe.cli.main"]
 SYN = ["synthesize", "graph.graphml", "segments.h5", "-o", "s.amc"]
 MET = ["metrics", "out.amc", "--asf", "tiny.asf", "--sources", "w1.amc"]
 RENDER = ["render", "--segments", "segments.h5", "--distances", "distances.h5"]
@@ -292,11 +292,11 @@ def test_a_closed_pipe_exits_quietly(work: Path, shell: str) -> None:
 
 def test_an_unexpected_error_is_one_line_and_debug_shows_it(work: Path, monkeypatch) -> None:
     code = (
-        "import sys, mgpipe.store as s\n"
+        "import sys, mgpipe.io.store as s\n"
         "def boom(*a, **k): raise RuntimeError('kaputt')\n"
         "s.describe = boom\n"
-        "import mgpipe.commands.clip as c; c.describe = boom\n"
-        "from mgpipe.cli import main; sys.exit(main(['info', 'c1.h5']))\n"
+        "import mgpipe.cli.commands.clip as c; c.describe = boom\n"
+        "from mgpipe.cli.main import main; sys.exit(main(['info', 'c1.h5']))\n"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 1 and "Traceback" not in r.stderr
@@ -310,7 +310,7 @@ def test_an_unexpected_error_is_one_line_and_debug_shows_it(work: Path, monkeypa
 
 
 def test_memory_error_while_reading_an_amc_is_typed(work: Path, capsys, monkeypatch) -> None:
-    import mgpipe.acclaim as acclaim
+    import mgpipe.io.acclaim as acclaim
 
     real = acclaim.split_lines
 

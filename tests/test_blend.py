@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
-from mgpipe.blend import (
+from mgpipe.motion.blend import (
     GroundTransform,
     align,
     blend,
@@ -164,7 +164,7 @@ def test_blend_endpoints_and_root_lerp():
 
 
 def test_root_frame_yaw_matches_scipy():
-    from mgpipe.blend import yaw_in_root_frame
+    from mgpipe.motion.blend import yaw_in_root_frame
 
     c = Rotation.from_euler("xyz", [10, -20, 30], degrees=True).as_matrix()
     q = yaw_in_root_frame(0.7, c)

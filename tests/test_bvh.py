@@ -7,11 +7,11 @@ import pytest
 from conftest import dataset_file
 from scipy.spatial.transform import Rotation
 
-from mgpipe.acclaim import parse_amc, parse_asf
-from mgpipe.bvh import read_bvh, write_bvh
-from mgpipe.cli import main
-from mgpipe.kinematics import Rig, forward_kinematics, motion_to_pose
-from mgpipe.store import convert
+from mgpipe.cli.main import main
+from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.bvh import read_bvh, write_bvh
+from mgpipe.io.store import convert
+from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_to_pose
 
 
 def bone_end_columns(rig: Rig, bvh) -> list[int]:
@@ -113,7 +113,7 @@ def test_cli_export_bvh(tmp_path, folder, asf, amc, frames):
     b = read_bvh(tmp_path / "c.bvh")
     assert b.motion.shape[0] == frames
     assert abs(b.frame_time - 1 / 120) < 1e-8
-    from mgpipe.store import read_clip
+    from mgpipe.io.store import read_clip
 
     c = read_clip(clip)
     rig = Rig.from_skeleton(c.skeleton)

@@ -13,11 +13,11 @@ from pathlib import Path
 import pytest
 from hostile import FIXTURES, walk_amc
 
-from mgpipe.cli import main
+from mgpipe.cli.main import main
 
 
 def test_stale_temp_files_are_removed_by_the_next_write(tmp_path: Path) -> None:
-    from mgpipe.atomic import stale_temp_files
+    from mgpipe.io.atomic import stale_temp_files
 
     out = tmp_path / "c.h5"
     dead = 2**22 + 12345  # above Linux's default pid_max: no such process
@@ -56,7 +56,7 @@ PROBE = textwrap.dedent(
     """
     import os, signal, sys
     import h5py
-    from mgpipe.cli import main
+    from mgpipe.cli.main import main
 
     # Ctrl-C {delay} s after the HDF5 file is created: inside h5py's work, where a
     # KeyboardInterrupt used to be swallowed ("Exception ignored") and the output kept

@@ -11,12 +11,12 @@ import pytest
 from conftest import FIXTURES, WALK, dataset_file
 from scipy.spatial.transform import Rotation
 
-from mgpipe.acclaim import parse_amc, parse_asf
-from mgpipe.cli import main
-from mgpipe.distance import compute_distances, open_distances, parse_weights, root_tilt
-from mgpipe.errors import InputError
-from mgpipe.segments import read_segments, write_segments
-from mgpipe.store import convert, write_clip
+from mgpipe.cli.main import main
+from mgpipe.core.errors import InputError
+from mgpipe.graph.distance import compute_distances, open_distances, parse_weights, root_tilt
+from mgpipe.graph.segments import read_segments, write_segments
+from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.store import convert, write_clip
 
 # tiny.asf: root (6 dofs), hip (no dofs), thigh (rx ry rz), shin (rx rz) → 3 bones with dofs.
 TINY_COLS = [
@@ -107,7 +107,7 @@ def test_heading_and_ground_position_change_no_distance(tmp_path, metric):
 def test_real_clip_rotated_and_moved(tmp_path, folder, asf, amc):
     """The same invariance on a real clip (first 400 frames), both metrics."""
     convert(dataset_file(folder, asf), dataset_file(folder, amc), tmp_path / "c.h5")
-    from mgpipe.store import read_clip
+    from mgpipe.io.store import read_clip
 
     clip = read_clip(tmp_path / "c.h5")
     m = copy.deepcopy(clip.motion)
@@ -348,7 +348,7 @@ def test_segments_cut_and_short_clips(tmp_path):
 
 def test_segments_fingerprint_covers_the_skeleton(tmp_path):
     """The same AMC on another ASF moves differently: its segments must not pass for the same."""
-    from mgpipe.acclaim import parse_asf_text
+    from mgpipe.io.acclaim import parse_asf_text
 
     ch = smooth_channels(60, 15)
     skel, m = tiny_motion(ch)

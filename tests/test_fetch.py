@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 from conftest import WALK
 
-from mgpipe.errors import InputError
-from mgpipe.fetch import MANIFEST, amc_name, asf_name, fetch, read_manifest, subject_id
+from mgpipe.core.errors import InputError
+from mgpipe.io.fetch import MANIFEST, amc_name, asf_name, fetch, read_manifest, subject_id
 
 
 class _Handler(http.server.SimpleHTTPRequestHandler):

@@ -9,17 +9,17 @@ import numpy as np
 import pytest
 from conftest import WALK
 
-from mgpipe.blend import root_facing, root_global
-from mgpipe.cli import main
-from mgpipe.distance import compute_distances
-from mgpipe.errors import InputError
-from mgpipe.follow import FollowParams, plan_follow
-from mgpipe.graph import build_graph, write_graph
-from mgpipe.ground_path import follow_metrics, load_path, path_from_spec, track
-from mgpipe.metrics import evaluate
-from mgpipe.segments import write_segments
-from mgpipe.store import convert
-from mgpipe.synthesis import assemble, load_graph, read_path
+from mgpipe.cli.main import main
+from mgpipe.core.errors import InputError
+from mgpipe.evaluate.metrics import evaluate
+from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.segments import write_segments
+from mgpipe.io.store import convert
+from mgpipe.motion.blend import root_facing, root_global
+from mgpipe.synth.follow import FollowParams, plan_follow
+from mgpipe.synth.ground_path import follow_metrics, load_path, path_from_spec, track
+from mgpipe.synth.synthesis import assemble, load_graph, read_path
 
 # ---- paths ------------------------------------------------------------------------------------
 
@@ -193,7 +193,7 @@ def test_follows_a_line_and_a_figure_eight_closely(walk16):
 
 def test_without_the_search_a_walk_does_not_follow(walk16):
     """The deviation figure can fail: a random walk from the same start leaves the path."""
-    from mgpipe.synthesis import plan_walk
+    from mgpipe.synth.synthesis import plan_walk
 
     path, walk, _, _, _ = _follow(walk16, "line:15")
     rnd = plan_walk(walk16["graph"], walk16["seg"], walk.n_frames, seed=3, start=int(walk.nodes[0]))
@@ -278,12 +278,12 @@ def test_cli_random_mode_still_needs_frames(walk16, tmp_path, capsys):
 def test_render_draws_the_path_under_the_trajectory_and_on_the_ground(walk16, tmp_path):
     from PIL import Image
 
-    from mgpipe.graphml import GraphArrays
-    from mgpipe.kinematics import forward_kinematics
-    from mgpipe.render import RenderInputs, read_path_table, render_animation
-    from mgpipe.render.animation import TARGET
-    from mgpipe.render.figures import plot_trajectory
-    from mgpipe.synthesis import write_outputs
+    from mgpipe.io.graphml import GraphArrays
+    from mgpipe.motion.kinematics import forward_kinematics
+    from mgpipe.synth.synthesis import write_outputs
+    from mgpipe.viz.render import RenderInputs, read_path_table, render_animation
+    from mgpipe.viz.render.animation import TARGET
+    from mgpipe.viz.render.figures import plot_trajectory
 
     seg = walk16["seg"]
     path, _, _, synth, _ = _follow(walk16, "zigzag:3:12")

@@ -1,4 +1,5 @@
-"""Foot contacts, leg IK and footskate cleanup (mgpipe.contacts, mgpipe.ik, mgpipe.footskate)."""
+"""Foot contacts, leg IK and footskate cleanup (mgpipe.motion.contacts, mgpipe.motion.ik,
+mgpipe.synth.footskate)."""
 
 from __future__ import annotations
 
@@ -6,8 +7,12 @@ import numpy as np
 import pytest
 from conftest import FIXTURES, dataset_file, dataset_files
 
-from mgpipe.acclaim import parse_amc, parse_asf
-from mgpipe.contacts import (
+from mgpipe.evaluate.metrics import evaluate
+from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.segments import write_segments
+from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.motion.contacts import (
     ContactPenalty,
     ContactRule,
     bridge,
@@ -20,8 +25,16 @@ from mgpipe.contacts import (
     walk_contacts,
     window_labels,
 )
-from mgpipe.distance import compute_distances
-from mgpipe.footskate import (
+from mgpipe.motion.ik import (
+    chain_pose,
+    dof_limits,
+    euler_angles,
+    find_legs,
+    quat_to_matrix,
+    solve_leg,
+)
+from mgpipe.motion.kinematics import Rig, euler_matrices, forward_kinematics, motion_to_pose
+from mgpipe.synth.footskate import (
     StreamCleanup,
     cleanup,
     cleanup_bounds,
@@ -31,19 +44,7 @@ from mgpipe.footskate import (
     source_floor,
     walk_labels,
 )
-from mgpipe.graph import build_graph, write_graph
-from mgpipe.ik import (
-    chain_pose,
-    dof_limits,
-    euler_angles,
-    find_legs,
-    quat_to_matrix,
-    solve_leg,
-)
-from mgpipe.kinematics import Rig, euler_matrices, forward_kinematics, motion_to_pose
-from mgpipe.metrics import evaluate
-from mgpipe.segments import write_segments
-from mgpipe.synthesis import (
+from mgpipe.synth.synthesis import (
     assemble,
     clean_synthesis,
     load_graph,
@@ -94,7 +95,7 @@ def test_bridge_keeps_one_contact_over_a_short_gap():
 
 @pytest.mark.parametrize("name", ["walk", "walker_fwd3"])
 def test_labels_alternate_and_a_skeleton_without_feet_has_none(converted, name):
-    from mgpipe.store import read_clip
+    from mgpipe.io.store import read_clip
 
     clip = read_clip(converted(name)[0])
     rig = Rig.from_skeleton(clip.skeleton)
@@ -445,8 +446,8 @@ def test_streamed_cleanup_matches_the_whole_motion_with_a_bounded_buffer(walker_
 def test_streamed_synthesis_cleans_feet_like_the_in_memory_one(walker_synth, tmp_path):
     """mgpipe synthesize streams through the cleanup: the same bytes as cleaning the whole motion
     in memory (small chunks), path.tsv recording the changes; --foot-cleanup off is the raw."""
-    from mgpipe.cli import main
-    from mgpipe.synthesis import synthesize, write_synthesis
+    from mgpipe.cli.main import main
+    from mgpipe.synth.synthesis import synthesize, write_synthesis
 
     seg = walker_synth["seg"]
     gpath = walker_synth["out"]["all"]["amc"].parent / "graph.graphml"

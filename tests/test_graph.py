@@ -13,20 +13,20 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_distance import segments_of, smooth_channels
 
-from mgpipe.cli import main
-from mgpipe.distance import write_distances
-from mgpipe.errors import InputError
-from mgpipe.graph import (
+from mgpipe.cli.main import main
+from mgpipe.core.errors import InputError
+from mgpipe.graph.build import (
     AUTO_DEGREE,
     AUTO_QUANTILE,
     ZERO_FLOOR,
     auto_threshold,
     build_graph,
     candidate_edges,
-    read_graph,
     report_weights,
 )
-from mgpipe.segments import write_segments
+from mgpipe.graph.distance import write_distances
+from mgpipe.graph.segments import write_segments
+from mgpipe.io.graphml import read_graph
 
 # Clip A = segments 0, 1, 2; clip B = segments 3, 4.
 NEXT = np.array([1, 2, -1, 4, -1])
@@ -400,8 +400,8 @@ def test_real_graph_at_defaults(dataset, converted, tmp_path):
 
 def test_graphml_reads_back_like_networkx_writes_it(tiny_files, tmp_path):
     tmp, seg = tiny_files
-    from mgpipe.distance import open_distances
-    from mgpipe.graph import to_networkx, write_graph
+    from mgpipe.graph.build import to_networkx, write_graph
+    from mgpipe.graph.distance import open_distances
 
     with open_distances(tmp / "d.h5") as df:
         r = build_graph(df.distances[()], seg, threshold="auto")
@@ -417,7 +417,7 @@ def test_graphml_reads_back_like_networkx_writes_it(tiny_files, tmp_path):
 @settings(max_examples=100, deadline=None)
 @given(st.integers(1, 25), st.lists(st.tuples(st.integers(0, 24), st.integers(0, 24)), max_size=80))
 def test_largest_scc_matches_networkx(n, pairs):
-    from mgpipe.graph import largest_scc
+    from mgpipe.graph.build import largest_scc
 
     pairs = [(a % n, b % n) for a, b in pairs]
     src = np.array([p[0] for p in pairs], dtype=np.int64)

@@ -1,4 +1,4 @@
-"""The array GraphML reader (mgpipe.graphml): the fast path for 'mgpipe graph's own layout reads
+"""The array GraphML reader (mgpipe.io.graphml): the fast path for 'mgpipe graph's own layout reads
 exactly what networkx reads, anything else goes to networkx, and the walk graph built from the
 arrays is bit for bit the one the per-node networkx reading built."""
 
@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 from test_distance import segments_of, smooth_channels
 
-from mgpipe import graphml
-from mgpipe.distance import compute_distances
-from mgpipe.errors import InputError
-from mgpipe.graph import build_graph, read_graph, to_networkx, write_graph
-from mgpipe.graphml import from_networkx, read_graph_arrays
-from mgpipe.synthesis import check_graph, load_graph
+from mgpipe.core.errors import InputError
+from mgpipe.graph.build import build_graph, to_networkx, write_graph
+from mgpipe.graph.distance import compute_distances
+from mgpipe.io import graphml
+from mgpipe.io.graphml import from_networkx, read_graph, read_graph_arrays
+from mgpipe.synth.synthesis import check_graph, load_graph
 
 
 @pytest.fixture(scope="module")

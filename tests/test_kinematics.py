@@ -9,9 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from mgpipe.acclaim import parse_amc, parse_asf
-from mgpipe.bvh import read_bvh
-from mgpipe.kinematics import (
+from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.bvh import read_bvh
+from mgpipe.motion.kinematics import (
     Rig,
     euler_matrices,
     forward_kinematics,

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from conftest import dataset_file, dataset_files
 
-from mgpipe.acclaim import parse_amc, parse_asf, write_amc
-from mgpipe.cli import main
-from mgpipe.metrics import FEET, evaluate, foot_contact, motion_metrics, path_metrics
+from mgpipe.cli.main import main
+from mgpipe.evaluate.metrics import FEET, evaluate, foot_contact, motion_metrics, path_metrics
+from mgpipe.io.acclaim import parse_amc, parse_asf, write_amc
 
 FPS = 120.0
 NAMES = ["root", *FEET]

@@ -9,14 +9,16 @@ import pytest
 from conftest import WALK, data_path
 from scipy.spatial.transform import Rotation
 
-from mgpipe.acclaim import parse_amc, parse_asf
-from mgpipe.blend import root_facing, root_global
-from mgpipe.distance import compute_distances
-from mgpipe.errors import InputError
-from mgpipe.graph import build_graph, write_graph
-from mgpipe.kinematics import Rig, forward_kinematics, motion_to_pose
-from mgpipe.metrics import evaluate, turns
-from mgpipe.mirror import (
+from mgpipe.core.errors import InputError
+from mgpipe.evaluate.metrics import evaluate, turns
+from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.segments import write_segments
+from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.store import convert, read_clip
+from mgpipe.motion.blend import root_facing, root_global
+from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_to_pose
+from mgpipe.motion.mirror import (
     MIRROR_SUFFIX,
     mirror_clip,
     mirror_plan,
@@ -26,10 +28,8 @@ from mgpipe.mirror import (
     partner_names,
     skeleton_asymmetry,
 )
-from mgpipe.render import read_path_table
-from mgpipe.segments import write_segments
-from mgpipe.store import convert, read_clip
-from mgpipe.synthesis import load_graph, read_path, synthesize, write_outputs
+from mgpipe.synth.synthesis import load_graph, read_path, synthesize, write_outputs
+from mgpipe.viz.render import read_path_table
 
 
 def walk_data(*parts: str):

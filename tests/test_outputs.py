@@ -271,7 +271,7 @@ def test_fetch_dest_under_a_file_is_one_error(work, mirror, capsys) -> None:
 def test_every_command_that_writes_declares_its_inputs_and_outputs() -> None:
     """A new command with an output option must say what it reads and writes (``io``), so the
     output-is-an-input check covers it."""
-    from mgpipe.cli import build_parser
+    from mgpipe.cli.main import build_parser
 
     writers = {"output", "json", "gif", "mp4", "plots_dir", "path", "dest"}
     for name, sub in build_parser().commands.items():

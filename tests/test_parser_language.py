@@ -21,8 +21,8 @@ from hostile import FIXTURES, TOKENS, mutate, walk_amc
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mgpipe.acclaim import parse_amc, parse_asf, parse_asf_text
-from mgpipe.errors import InputError
+from mgpipe.core.errors import InputError
+from mgpipe.io.acclaim import parse_amc, parse_asf, parse_asf_text
 
 WALK = Path(__file__).resolve().parents[1] / "data" / "walk"
 TINY = parse_asf(FIXTURES / "tiny.asf")

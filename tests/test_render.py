@@ -20,14 +20,16 @@ import pytest
 from conftest import WALK
 from PIL import Image
 
-from mgpipe import metrics, render
-from mgpipe.acclaim import Motion, parse_amc, parse_asf, write_amc
-from mgpipe.cli import main
-from mgpipe.errors import InputError
-from mgpipe.render import animation, camera, canvas, figures, inputs
-from mgpipe.segments import write_segments
-from mgpipe.store import FORMAT_VERSION, write_clip
-from mgpipe.synthesis import PATH_REQUIRED
+from mgpipe.cli.main import main
+from mgpipe.core.errors import InputError
+from mgpipe.core.skeleton import Motion
+from mgpipe.evaluate import metrics
+from mgpipe.graph.segments import write_segments
+from mgpipe.io.acclaim import parse_amc, parse_asf, write_amc
+from mgpipe.io.store import FORMAT_VERSION, write_clip
+from mgpipe.synth.synthesis import PATH_REQUIRED
+from mgpipe.viz import render
+from mgpipe.viz.render import animation, camera, canvas, figures, inputs
 
 CLIPS = ("16_32", "16_11", "16_18")  # the embedded walk's three longest: a walk, a veer, a turn
 FRAMES_PER_CLIP = 500
@@ -496,7 +498,7 @@ def test_wrong_distance_shape_exits_2(fab, tmp_path, capsys):
 def test_render_real_pipeline_outputs(fab, tmp_path):
     import argparse
 
-    from mgpipe.cli import build_parser
+    from mgpipe.cli.main import build_parser
 
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     missing = {"distances", "graph", "synthesize"} - set(sub.choices)

@@ -9,13 +9,13 @@ import pytest
 from conftest import data_path
 from test_mirror import walk_data
 
-from mgpipe.acclaim import parse_amc, parse_asf, parse_asf_text
-from mgpipe.cli import main
-from mgpipe.errors import InputError
-from mgpipe.kinematics import Rig, forward_kinematics, motion_to_pose
-from mgpipe.retarget import fit_report, leg_length, plan_retarget, retarget_motion
-from mgpipe.segments import write_segments
-from mgpipe.store import convert, read_clip
+from mgpipe.cli.main import main
+from mgpipe.core.errors import InputError
+from mgpipe.graph.segments import write_segments
+from mgpipe.io.acclaim import parse_amc, parse_asf, parse_asf_text
+from mgpipe.io.store import convert, read_clip
+from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_to_pose
+from mgpipe.motion.retarget import fit_report, leg_length, plan_retarget, retarget_motion
 
 
 def edited_asf(text: str, bone: str, key: str, value: str) -> str:
@@ -55,7 +55,7 @@ def test_every_cmu_subject_fits_subject_16():
     asfs = sorted(data_path("cmu_multi_subject").glob("*/*.asf"))
     assert len(asfs) == 15
     target = parse_asf(walk_data("16.asf"))
-    assert all(reason is None for _, reason in fit_report(asfs, target))
+    assert all(reason is None for _, reason in fit_report([parse_asf(a) for a in asfs], target))
     s03 = parse_asf(data_path("cmu_multi_subject", "03", "03.asf"))
     assert s03.bones["lhumerus"].axis[0] == -180.0 and target.bones["lhumerus"].axis[0] == 180.0
     plan = plan_retarget(s03, target)

@@ -10,12 +10,13 @@ import pytest
 from conftest import DATA
 from test_distance import segments_of, smooth_channels
 
-from mgpipe.cli import main
-from mgpipe.distance import compute_distances, open_distances, write_distances
-from mgpipe.errors import InputError
-from mgpipe.graph import build_graph, read_graph
-from mgpipe.segments import write_segments
-from mgpipe.sparse import choose_method, merge_distances, sample_quantile, write_sparse
+from mgpipe.cli.main import main
+from mgpipe.core.errors import InputError
+from mgpipe.graph.build import build_graph
+from mgpipe.graph.distance import compute_distances, open_distances, write_distances
+from mgpipe.graph.segments import write_segments
+from mgpipe.graph.sparse import choose_method, merge_distances, sample_quantile, write_sparse
+from mgpipe.io.graphml import read_graph
 
 METRICS = ("joint_angle", "pointcloud")
 

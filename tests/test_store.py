@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from conftest import DATA, FIXTURES, data_path, dataset_files
 
-from mgpipe.acclaim import file_sha256, parse_amc, parse_asf, write_amc
-from mgpipe.cli import main
-from mgpipe.store import convert, read_clip
+from mgpipe.cli.main import main
+from mgpipe.io.acclaim import file_sha256, parse_amc, parse_asf, write_amc
+from mgpipe.io.store import convert, read_clip
 
 
 def shared_pairs() -> list[tuple[Path, Path]]:

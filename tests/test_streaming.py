@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from hostile import ERROR_LINE, build_tiny_pipeline, run
 
-from mgpipe import synthesis
-from mgpipe.kinematics import Unwrap
-from mgpipe.segments import read_segments
-from mgpipe.synthesis import (
+from mgpipe.graph.segments import read_segments
+from mgpipe.motion.kinematics import Unwrap
+from mgpipe.synth import synthesis
+from mgpipe.synth.synthesis import (
     MAX_FRAMES,
     load_graph,
     plan_walk,
@@ -93,7 +93,7 @@ def test_memory_does_not_grow_with_frames(built: Path, tmp_path: Path) -> None:
     code = textwrap.dedent(
         """
         import resource, sys
-        from mgpipe.cli import main
+        from mgpipe.cli.main import main
         rc = main([*sys.argv[1:]])
         print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
         sys.exit(rc)

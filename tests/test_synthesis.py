@@ -11,18 +11,26 @@ import pytest
 from conftest import FIXTURES, dataset_file, dataset_files
 from scipy.spatial.transform import Rotation
 
-import mgpipe.synthesis as synthesis
-from mgpipe.acclaim import Motion, parse_amc, parse_asf, parse_asf_text
-from mgpipe.blend import GroundTransform, rot_y
-from mgpipe.bvh import read_bvh
-from mgpipe.cli import main
-from mgpipe.distance import compute_distances
-from mgpipe.graph import build_graph, write_graph
-from mgpipe.kinematics import Rig, forward_kinematics, motion_positions, pose_to_channels
-from mgpipe.metrics import evaluate, motion_metrics
-from mgpipe.segments import Segments, write_segments
-from mgpipe.store import read_clip, write_clip
-from mgpipe.synthesis import assemble, load_graph, plan_walk, read_path, synthesize, write_outputs
+import mgpipe.synth.synthesis as synthesis
+from mgpipe.cli.main import main
+from mgpipe.core.skeleton import Motion
+from mgpipe.evaluate.metrics import evaluate, motion_metrics
+from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.segments import Segments, write_segments
+from mgpipe.io.acclaim import parse_amc, parse_asf, parse_asf_text
+from mgpipe.io.bvh import read_bvh
+from mgpipe.io.store import read_clip, write_clip
+from mgpipe.motion.blend import GroundTransform, rot_y
+from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_positions, pose_to_channels
+from mgpipe.synth.synthesis import (
+    assemble,
+    load_graph,
+    plan_walk,
+    read_path,
+    synthesize,
+    write_outputs,
+)
 
 L, NB = 30, 10
 
@@ -427,7 +435,7 @@ def test_cli_errors_exit_2_without_output(tiny, tmp_path, capsys):
 
 
 def test_unknown_start_in_library_is_an_input_error(tiny):
-    from mgpipe.errors import InputError
+    from mgpipe.core.errors import InputError
 
     tmp, seg, gpath = tiny
     g = load_graph(gpath, seg)
@@ -587,7 +595,7 @@ def test_one_minute_visits_all_three_clips(walker, seed):
 def test_fixed_point_text_matches_printf(decimals):
     """Same text as '%.{d}f' with trailing zeros dropped, except possibly at exact ties (and
     where |x|·10^d exceeds float precision, ~1e15, which the AMC/BVH writers never approach)."""
-    from mgpipe.textformat import format_table
+    from mgpipe.io.textformat import format_table
 
     rng = np.random.default_rng(decimals)
     v = rng.normal(size=(400, 7)) * 10.0 ** rng.integers(-8, min(7, 13 - decimals), size=(400, 7))
@@ -610,7 +618,7 @@ def test_fixed_point_text_matches_printf(decimals):
 
 
 def test_fast_amc_writer_reads_back_like_write_amc(tmp_path):
-    from mgpipe.acclaim import write_amc
+    from mgpipe.io.acclaim import write_amc
 
     skel = parse_asf(FIXTURES / "tiny.asf")
     m = tiny_walk(skel, 50, 0.3, 0.2)

@@ -16,13 +16,13 @@ import pytest
 from conftest import WALK
 from PIL import Image
 
-from mgpipe.acclaim import parse_amc
-from mgpipe.cli import main
-from mgpipe.errors import InputError
-from mgpipe.kinematics import motion_positions
-from mgpipe.segments import read_segments
-from mgpipe.synthesis import read_path
-from mgpipe.viewer import (
+from mgpipe.cli.main import main
+from mgpipe.core.errors import InputError
+from mgpipe.graph.segments import read_segments
+from mgpipe.io.acclaim import parse_amc
+from mgpipe.motion.kinematics import motion_positions
+from mgpipe.synth.synthesis import read_path
+from mgpipe.viz.viewer import (
     BLEND_COLOR,
     SKELETON_COLOR,
     build_html,

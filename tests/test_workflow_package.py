@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from conftest import FIXTURES, REPO, WALK
 
-from mgpipe.errors import InputError
+from mgpipe.core.errors import InputError
 from mgpipe.workflow.codehash import stage_hash
 from mgpipe.workflow.config import check_config, check_yaml_file, coerce, load_schema, name_pattern
 from mgpipe.workflow.datasets import Datasets
@@ -89,7 +89,7 @@ def test_a_bad_value_is_named_in_one_line(over: dict, message: str) -> None:
 
 
 def test_frames_maximum_is_the_packages() -> None:
-    from mgpipe import synthesis
+    from mgpipe.synth import synthesis
 
     frames = SCHEMA["properties"]["synthesis"]["properties"]["frames"]
     assert frames["maximum"] == getattr(synthesis, "MAX_FRAMES", frames["maximum"])
@@ -215,14 +215,15 @@ def test_study_errors() -> None:
 
 def _fake_package(root: Path) -> Path:
     pkg = root / "mgpipe"
-    (pkg / "commands").mkdir(parents=True)
+    (pkg / "cli/commands").mkdir(parents=True)
     (pkg / "__init__.py").write_text("__version__ = '1'\n")
-    (pkg / "commands/__init__.py").write_text("")
-    (pkg / "commands/a.py").write_text(
+    (pkg / "cli/__init__.py").write_text("")
+    (pkg / "cli/commands/__init__.py").write_text("")
+    (pkg / "cli/commands/a.py").write_text(
         "def register(sub):\n    sub.add_parser('alpha')\n\n\n"
-        "def run():\n    from ..core import f\n"
+        "def run():\n    from ...core import f\n"
     )
-    (pkg / "commands/b.py").write_text(
+    (pkg / "cli/commands/b.py").write_text(
         "from mgpipe import other\n\n\ndef register(sub):\n    sub.add_parser('beta')\n"
     )
     (pkg / "core.py").write_text("from .util import g\n\n\ndef f():\n    return g()\n")
@@ -247,8 +248,8 @@ def test_stage_hash_follows_the_import_closure(tmp_path: Path) -> None:
 
 def test_stage_hash_reads_every_import_form(tmp_path: Path) -> None:
     pkg = _fake_package(tmp_path)
-    (pkg / "commands/c.py").write_text(
-        "from .. import (  # two modules\n    util,  # the first\n    other,\n)\n"
+    (pkg / "cli/commands/c.py").write_text(
+        "from ... import (  # two modules\n    util,  # the first\n    other,\n)\n"
         "import mgpipe.core as core\n\n\n"
         "def register(sub):\n    sub.add_parser(\n        'gamma')\n"
     )

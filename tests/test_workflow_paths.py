@@ -10,8 +10,8 @@ import pytest
 from conftest import REPO, WALK
 from test_workflow import cut_amc, planned, snakemake, write_config
 
-from mgpipe.errors import InputError
-from mgpipe.follow import FollowParams
+from mgpipe.core.errors import InputError
+from mgpipe.synth.follow import FollowParams
 from mgpipe.workflow.config import load_schema
 from mgpipe.workflow.paths import (
     COLUMNS,

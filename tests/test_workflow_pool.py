@@ -12,10 +12,10 @@ from conftest import WALK
 from test_workflow import cut_amc, snakemake, write_config
 from test_workflow_package import NAME, SCHEMA, base_config
 
-from mgpipe.errors import InputError
-from mgpipe.segments import read_segments
-from mgpipe.store import read_clip
-from mgpipe.synthesis import read_path
+from mgpipe.core.errors import InputError
+from mgpipe.graph.segments import read_segments
+from mgpipe.io.store import read_clip
+from mgpipe.synth.synthesis import read_path
 from mgpipe.workflow.config import check_config
 from mgpipe.workflow.datasets import Datasets
 

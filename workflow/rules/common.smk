@@ -7,7 +7,7 @@ from pathlib import Path
 from snakemake.exceptions import WorkflowError
 from snakemake.settings.types import DeploymentMethod
 
-from mgpipe.errors import InputError
+from mgpipe.core.errors import InputError
 from mgpipe.workflow.codehash import stage_hash
 from mgpipe.workflow.config import check_config, check_yaml_file, load_schema, name_pattern
 from mgpipe.workflow.datasets import CMU_DIR, Datasets, rule_free_names

@@ -175,7 +175,7 @@ properties:
     additionalProperties: false
     properties:
       frames:
-        description: length of the synthesized motion, frames (at most mgpipe.synthesis.MAX_FRAMES)
+        description: length of the synthesized motion, frames (at most mgpipe.synth.synthesis.MAX_FRAMES)
         type: integer
         minimum: 1
         maximum: 1000000000

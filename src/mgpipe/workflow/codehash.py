@@ -2,7 +2,7 @@
 
 Snakemake reruns a job whose parameters changed, so with this hash among them an upgraded mgpipe
 reruns exactly the stages whose code changed (``snakemake -n`` lists them), and no other. The
-code of a stage is the module in ``mgpipe.commands`` that registers the subcommand plus every
+code of a stage is the module in ``mgpipe.cli.commands`` that registers the subcommand plus every
 mgpipe module it imports, transitively (imports inside functions included): a static, slightly
 generous closure, so a change never goes unnoticed. The package version counts only for stages
 that import it (they write it into their outputs).
@@ -68,10 +68,10 @@ def _scan(root: Path, path: Path) -> tuple[frozenset[str], frozenset[str]]:
 
 
 def _command_module(root: Path, command: str) -> Path:
-    for path in sorted((root / "commands").glob("*.py")):
+    for path in sorted((root / "cli" / "commands").glob("*.py")):
         if command in _scan(root, path)[1]:
             return path
-    raise KeyError(f"no mgpipe subcommand {command!r} in {root / 'commands'}")
+    raise KeyError(f"no mgpipe subcommand {command!r} in {root / 'cli' / 'commands'}")
 
 
 @functools.cache

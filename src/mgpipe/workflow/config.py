@@ -21,7 +21,7 @@ from typing import Any
 import jsonschema
 import yaml
 
-from ..errors import InputError
+from ..core.errors import InputError
 
 WHERE = "config (config.yaml, --configfile or --config)"
 _INT = re.compile(r"[+-]?\d+")

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..acclaim import amc_first_frame_bones, file_sha256, parse_asf
-from ..errors import InputError
-from ..fetch import amc_name, asf_name, subject_id
+from ..core.errors import InputError
+from ..io.acclaim import amc_first_frame_bones, file_sha256, parse_asf
+from ..io.fetch import amc_name, asf_name, subject_id
 
 CMU_DIR = "resources/cmu"
 #: Characters a clip name (the AMC's stem) may not hold: Snakemake reads braces as wildcards.
@@ -187,7 +187,9 @@ def _misfit(asf: str, target: Any) -> str | None:
     there yet — a CMU skeleton still to fetch; its convert job then refuses it)."""
     if not Path(asf).is_file():
         return None
-    from ..retarget import plan_retarget  # scipy: only for pools (0.2 s of every plan otherwise)
+    from ..motion.retarget import (
+        plan_retarget,  # scipy: only for pools (0.2 s of every plan otherwise)
+    )
 
     try:
         plan_retarget(parse_asf(asf), target)

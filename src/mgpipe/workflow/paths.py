@@ -16,9 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..atomic import atomic_path, write_text
-from ..errors import InputError
-from ..ground_path import path_from_spec
+from ..core.errors import InputError
+from ..io.atomic import atomic_path, write_text
+from ..synth.ground_path import path_from_spec
 from .summary import group_rows
 
 #: Grid parameter → its column (and path part), in pipeline order.

@@ -7,7 +7,7 @@ from collections.abc import Container, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import InputError
+from ..core.errors import InputError
 
 #: Grid parameter → its column (and path part) in the study, in pipeline order: a point's
 #: directory nests them, so points that differ only downstream (say, in the seed) share the

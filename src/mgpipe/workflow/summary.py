@@ -13,7 +13,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from ..atomic import atomic_path, write_text
+from ..io.atomic import atomic_path, write_text
 from .studies import COLUMNS as PARAMS
 
 # column → (where it comes from, key, format)

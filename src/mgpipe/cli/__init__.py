@@ -1,0 +1,2 @@
+"""The ``mgpipe`` command: argument parsing and one module per group of subcommands. Imports the
+library; nothing imports it."""

@@ -1,0 +1,260 @@
+"""synthesize, metrics: walk the motion graph into new motion, and judge it against its sources."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ...core.errors import InputError
+from ..options import SEED_HELP, integer, non_negative, positive, seed
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "synthesize", help="walk the motion graph: blended motion as AMC (or BVH)"
+    )
+    parser.add_argument("graph", help="GraphML motion graph (from 'mgpipe graph')")
+    parser.add_argument("segments", help="the segments HDF5 the graph was built from")
+    parser.add_argument("-o", "--output", required=True, help="motion file to write (.amc or .bvh)")
+    parser.add_argument(
+        "--frames",
+        "-n",
+        type=_frames,
+        default=None,
+        help="output length N in frames, 1 ≤ N ≤ 1,000,000,000 (synthesis.MAX_FRAMES); "
+        "with --follow a cap (by default the motion ends with the path)",
+    )
+    parser.add_argument("--seed", type=seed, default=0, help=SEED_HELP + "; --follow draws nothing")
+    parser.add_argument(
+        "--start",
+        type=integer(0, None, "a segment index"),
+        default=None,
+        help="start node (segment index; default: drawn with the seed)",
+    )
+    parser.add_argument("--path", default=None, help="write the walk as TSV (one row per segment)")
+    parser.add_argument(
+        "--format",
+        choices=["amc", "bvh"],
+        default=None,
+        help="default: from the output's extension (.bvh → bvh, else amc)",
+    )
+    parser.add_argument(
+        "--hard-cut",
+        action="store_true",
+        help="no blending: cut to the aligned segment (a baseline for 'mgpipe metrics')",
+    )
+    parser.add_argument(
+        "--transition",
+        choices=["blend", "inertialize"],
+        default="blend",
+        help="how a transition is smoothed: the report's sinusoidal blend (default) or "
+        "inertialization (the new segment plus the old one's offset, decaying over the window)",
+    )
+    parser.add_argument(
+        "--foot-cleanup",
+        choices=["all", "seams", "off"],
+        default="all",
+        help="pin planted feet (footskate cleanup, two-bone leg IK): every contact (default), "
+        "only contacts near a blend (elsewhere the output stays the source, bit for bit), or off",
+    )
+    group = parser.add_argument_group("path following (docs/follow.md)")
+    group.add_argument(
+        "--follow",
+        metavar="PATH",
+        default=None,
+        help="walk along a path on the ground: a JSON file, inline JSON or SHAPE:SIZE[:LENGTH] "
+        "(line, circle, figure8, zigzag; metres)",
+    )
+    for flag, kind, text in (
+        ("--horizon", positive, "seconds of motion searched ahead"),
+        ("--commit", positive, "seconds of the best walk kept per search"),
+        ("--transition-cost", non_negative, "cost of one blended transition, m²·s (0: free)"),
+        ("--tolerance", positive, "metres: warn when the 95th percentile deviation exceeds it"),
+    ):
+        group.add_argument(flag, type=kind, default=None, help=f"{text} (default: docs/follow.md)")
+    parser.set_defaults(
+        func=_synthesize,
+        io=lambda a: (
+            [a.graph, a.segments, *_path_file(a.follow)],
+            {"-o": a.output, "--path": a.path},
+            (),
+        ),
+    )
+
+    parser = sub.add_parser("metrics", help="smoothness, foot skating and diversity vs the sources")
+    parser.add_argument("motion", help="synthesised AMC")
+    parser.add_argument("--asf", required=True, help="skeleton of the motion and the sources")
+    parser.add_argument(
+        "--sources",
+        nargs="+",
+        default=[],
+        help="source AMC clips to compare with, or clip/segments HDF5 files (a segments file: "
+        "every clip of the graph, retargeted and mirrored ones included)",
+    )
+    parser.add_argument(
+        "--path", default=None, help="the walk's path.tsv (adds clips/nodes visited)"
+    )
+    parser.add_argument("--json", default=None, help="also write the figures as JSON")
+    parser.add_argument(
+        "--fps", type=positive, default=120.0, help="frame rate, > 0 (AMC files do not say)"
+    )
+    parser.add_argument(
+        "--follow",
+        metavar="PATH",
+        default=None,
+        help="the path the motion was to follow (as for synthesize): adds deviation and progress",
+    )
+    parser.set_defaults(
+        func=_metrics,
+        io=lambda a: (
+            [a.motion, a.asf, *a.sources, a.path, *_path_file(a.follow)],
+            {"--json": a.json},
+            (),
+        ),
+    )
+
+
+def _path_file(follow: str | None) -> list[str]:
+    """The --follow argument when it names a file (an input, never to be overwritten)."""
+    return [follow] if follow is not None and Path(follow).is_file() else []
+
+
+def _frames(text: str) -> int:
+    from ...synth.synthesis import MAX_FRAMES
+
+    return integer(1, MAX_FRAMES, "a frame count")(text)
+
+
+def _synthesize(args: argparse.Namespace) -> int:
+    from ...graph.segments import read_segments
+    from ...synth.synthesis import load_graph, write_synthesis
+
+    fmt = args.format or ("bvh" if Path(args.output).suffix.lower() == ".bvh" else "amc")
+    if args.follow is not None:
+        return _follow(args, fmt)
+    if args.frames is None:
+        raise InputError.of_option(
+            "--frames", "expected --frames N (or --follow PATH)", "found neither"
+        )
+    seg = read_segments(args.segments)
+    graph = load_graph(args.graph, seg)
+
+    def note(w) -> str:
+        return (
+            f"frames={args.frames} seed={args.seed} start={w.start} "
+            f"segments={seg.fingerprint}{' hard-cut' if args.hard_cut else ''} "
+            f"{_transition_note(args)}foot-cleanup={args.foot_cleanup}"
+        )
+
+    w = write_synthesis(
+        args.output,
+        graph,
+        seg,
+        args.frames,
+        args.seed,
+        args.start,
+        hard_cut=args.hard_cut,
+        fmt=fmt,
+        path_tsv=args.path,
+        note=note,
+        foot_cleanup=None if args.foot_cleanup == "off" else args.foot_cleanup,
+        transition=args.transition,
+    )
+    print(
+        f"{args.output}: {w.n_frames} frames ({w.n_frames / seg.fps:.1f} s), {w.segments} "
+        f"segments, {w.transitions} transitions, {len(w.clips)} clips, {w.cleaned} frames "
+        "cleaned (feet pinned)"
+    )
+    return 0
+
+
+def _transition_note(args: argparse.Namespace) -> str:
+    """The header's word for a transition method other than the report's (none for it, so the
+    report's outputs keep their bytes)."""
+    return "" if args.transition == "blend" else f"transition={args.transition} "
+
+
+def _follow(args: argparse.Namespace, fmt: str) -> int:
+    """Plan a walk along the path, assemble it in memory and write it as a random one is."""
+    import sys
+    import time
+
+    from ...graph.segments import read_segments
+    from ...synth.follow import FollowParams, plan_follow
+    from ...synth.ground_path import follow_metrics, load_path
+    from ...synth.synthesis import (
+        MotionWriter,
+        assemble,
+        clean_synthesis,
+        load_graph,
+        write_outputs,
+    )
+
+    path = load_path(args.follow)
+    given = {
+        k: getattr(args, k)
+        for k in ("horizon", "commit", "transition_cost", "tolerance")
+        if getattr(args, k) is not None
+    }
+    params = FollowParams(**given)
+    params.check()
+    seg = read_segments(args.segments)
+    MotionWriter(seg, fmt, 1)  # an unknown format fails before any work
+    graph = load_graph(args.graph, seg)
+    t0 = time.perf_counter()
+    walk, stats = plan_follow(graph, seg, path, params, max_frames=args.frames, start=args.start)
+    took = time.perf_counter() - t0
+    synth = assemble(seg, walk, hard_cut=args.hard_cut, transition=args.transition)
+    if args.foot_cleanup != "off":
+        synth = clean_synthesis(seg, synth, args.foot_cleanup)
+    note = (
+        f"follow={path.describe()} horizon={params.horizon:g} commit={params.commit:g} "
+        f"transition_cost={params.transition_cost:g} frames={args.frames} "
+        f"start={int(walk.nodes[0])} segments={seg.fingerprint}"
+        f"{' hard-cut' if args.hard_cut else ''} {_transition_note(args)}"
+        f"foot-cleanup={args.foot_cleanup}"
+    )
+    write_outputs(args.output, seg, synth, fmt=fmt, path_tsv=args.path, note=note)
+    used = walk.output_start < walk.n_frames
+    print(
+        f"{args.output}: {walk.n_frames} frames ({walk.n_frames / seg.fps:.1f} s), "
+        f"{int(used.sum())} segments, {int(walk.transition[used].sum())} transitions, "
+        f"{len({int(seg.seg_clip[i]) for i in walk.nodes[used]})} clips, "
+        f"{synth.cleanup.frames if synth.cleanup is not None else 0} frames cleaned (feet pinned)"
+    )
+    m = follow_metrics(
+        path, synth.root_translation[:, [0, 2]] * seg.meters_per_unit, seg.fps, stats.source_speed
+    )
+    print(
+        f"followed {m['progress_m']:.1f} of {path.length:.1f} m in {m['seconds']:.1f} s: "
+        f"deviation mean {m['deviation_mean_m']:.3f} m, p95 {m['deviation_p95_m']:.3f} m, "
+        f"max {m['deviation_max_m']:.3f} m; planned in {took:.2f} s "
+        f"({stats.searches} searches, {stats.candidates} candidate steps, "
+        f"{stats.capped_levels} of {stats.levels} levels capped at {params.max_frontier})"
+    )
+    if m["deviation_p95_m"] > params.tolerance:
+        print(
+            f"WARNING {args.output}: the graph does not follow this path within "
+            f"{params.tolerance:g} m: 95% of frames within {m['deviation_p95_m']:.2f} m, "
+            f"worst {m['deviation_max_m']:.2f} m (the best motion found is written)",
+            file=sys.stderr,
+        )
+    if not (m["finished"] or stats.finished) and args.frames is None:
+        print(
+            f"WARNING {args.output}: the path is not finished: {m['progress_m']:.1f} of "
+            f"{path.length:.1f} m in {m['seconds']:.1f} s (the frame cap without --frames)",
+            file=sys.stderr,
+        )
+    return 0
+
+
+def _metrics(args: argparse.Namespace) -> int:
+    from ...evaluate.metrics import evaluate, format_report, write_json
+
+    report = evaluate(
+        args.motion, args.asf, args.sources, path=args.path, fps=args.fps, follow=args.follow
+    )
+    print(format_report(report))
+    if args.json:
+        write_json(args.json, report)
+    return 0

@@ -1,0 +1,307 @@
+"""Segments: the graph's nodes, plus every frame of their clips so later stages need no clip
+files."""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import sys
+from collections.abc import Collection
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.clip import Clip
+from ..core.errors import InputError
+from ..core.skeleton import Motion, Skeleton
+from ..io.acclaim import parse_asf_text
+from ..io.store import (
+    FORMAT_VERSION,
+    checked_fps,
+    finite_array,
+    open_h5,
+    read_amc_layout,
+    read_clip,
+    str_list,
+    str_scalar,
+    string_array,
+    write_amc_layout,
+    write_dataset,
+    write_h5,
+)
+from ..motion.contacts import DEFAULT_RULE, clip_contacts
+from ..motion.kinematics import Rig
+from ..motion.mirror import MIRROR_SUFFIX, mirror_clip, mirror_plan
+
+SEGMENTS_FORMAT = "mgpipe-segments"
+
+
+def cut(n_frames: int, length: int) -> list[tuple[int, int]]:
+    """Consecutive non-overlapping [start, stop) ranges of ``length``; the last absorbs the rest.
+
+    A clip shorter than ``length`` is one (short) segment; callers drop clips under Nb+1 frames.
+    """
+    k = max(n_frames // length, 1 if n_frames > 0 else 0)
+    if k == 0:
+        return []
+    starts = [i * length for i in range(k)]
+    stops = starts[1:] + [n_frames]
+    return list(zip(starts, stops))
+
+
+@dataclass
+class Segments:
+    """Nodes and the frames they index. Frame arrays concatenate all kept clips
+    (``clip_offset``)."""
+
+    length: int
+    blend: int
+    fps: float
+    clip_names: list[str]
+    clip_files: list[str]
+    clip_sha256: list[str]
+    clip_offset: np.ndarray  # (C+1,) first row of each clip in the frame arrays
+    seg_clip: np.ndarray  # (N,) clip index
+    seg_start: np.ndarray  # (N,) first frame, within the clip
+    seg_stop: np.ndarray  # (N,) one past the last frame, within the clip
+    joint_names: list[str]
+    parents: np.ndarray
+    root_translation: np.ndarray  # (T, 3)
+    local_rotations: np.ndarray  # (T, J, 4)
+    positions: np.ndarray  # (T, J, 3)
+    asf_text: str
+    skeleton_sha256: str
+    meters_per_unit: float
+    amc_template: Motion  # channel layout, bone order, angle unit and header for writing AMC
+    fingerprint: str
+    path: str = ""
+    clip_subjects: list[str] = field(default_factory=list)  # (C,) who was recorded ("" unknown)
+    clip_mirrored: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))  # (C,)
+    contacts: np.ndarray | None = None  # (T, 2, 2) bool: [frame, foot (l, r), (heel, toe)]
+
+    @property
+    def n(self) -> int:
+        return int(self.seg_clip.shape[0])
+
+    @property
+    def seg_row_start(self) -> np.ndarray:
+        return self.clip_offset[self.seg_clip] + self.seg_start
+
+    @property
+    def seg_row_stop(self) -> np.ndarray:
+        return self.clip_offset[self.seg_clip] + self.seg_stop
+
+    def natural_next(self) -> np.ndarray:
+        """(N,) index of the next segment of the same clip, -1 for a clip's last segment."""
+        nxt = np.arange(1, self.n + 1)
+        last = np.append(self.seg_clip[1:] != self.seg_clip[:-1], True)
+        nxt[last] = -1
+        return nxt
+
+    @functools.cached_property
+    def skeleton(self) -> Skeleton:
+        """The dataset's skeleton, parsed once from the stored ASF text."""
+        return parse_asf_text(self.asf_text, f"{self.path}:/skeleton/asf")
+
+    @functools.cached_property
+    def rig(self) -> Rig:
+        return Rig.from_skeleton(self.skeleton)
+
+
+def fingerprint(clip_sha: list[str], length: int, blend: int, skeleton_sha: str = "") -> str:
+    """Identity of a segments file for later stages: the clips (in order), L, Nb and the skeleton
+    (the same AMC on another ASF moves differently, so its distances differ too)."""
+    digest = hashlib.sha256()
+    for sha in clip_sha:
+        digest.update(sha.encode())
+    digest.update(f"L={length};Nb={blend}".encode())
+    if skeleton_sha:
+        digest.update(f";skeleton={skeleton_sha}".encode())
+    return digest.hexdigest()[:16]
+
+
+def build_segments(
+    clip_paths: list[str | os.PathLike],
+    length: int,
+    blend: int,
+) -> tuple[list[Clip], list[list[tuple[int, int]]]]:
+    """Read clips, check they share a skeleton, cut them; clips shorter than Nb+1 are skipped."""
+    if not clip_paths:
+        raise InputError.of_option("clips", "expected at least one clip HDF5 file", "found none")
+    if length < 1 or blend < 1:
+        raise InputError.of_option(
+            "--length",
+            "expected --length ≥ 1 and --blend ≥ 1",
+            f"found length {length}, blend {blend}",
+        )
+    if blend > length:
+        raise InputError.of_option(
+            "--blend", "expected --blend (Nb) ≤ --length (L)", f"found Nb={blend} > L={length}"
+        )
+    clips: list[Clip] = []
+    cuts: list[list[tuple[int, int]]] = []
+    first: Clip | None = None
+    for clip_path in clip_paths:
+        clip = read_clip(clip_path)
+        if first is None:
+            first = clip
+        elif clip.skeleton_sha256 != first.skeleton_sha256:
+            raise InputError(
+                clip_path,
+                None,
+                f"expected the skeleton of {first.path} (all clips of a dataset "
+                "must share one skeleton)",
+                "found a different skeleton",
+            )
+        if clip.n_frames < blend + 1:
+            print(
+                f"WARNING {clip_path}: skipped, {clip.n_frames} frames is too short for one "
+                f"segment (L={length}, Nb={blend})",
+                file=sys.stderr,
+            )
+            continue
+        clips.append(clip)
+        cuts.append(cut(clip.n_frames, length))
+    if not clips:
+        raise InputError(
+            clip_paths[0],
+            None,
+            "expected at least one clip long enough for a segment",
+            "found none",
+        )
+    return clips, cuts
+
+
+def clip_identity(clip: Clip, mirrored: bool = False) -> str:
+    """What a clip's frames depend on: its AMC bytes, the ASF it was recorded on when that is not
+    the dataset's (retargeted), and whether it is mirrored. Plain clips: the AMC's sha256."""
+    ident = clip.source_sha256
+    if clip.recorded_asf_sha256 and clip.recorded_asf_sha256 != clip.skeleton_sha256:
+        ident += f"@{clip.recorded_asf_sha256}"
+    return ident + (MIRROR_SUFFIX if mirrored else "")
+
+
+def write_segments(
+    path: str | os.PathLike,
+    clip_paths: list[str | os.PathLike],
+    length: int,
+    blend: int,
+    mirror: bool = False,
+) -> Segments:
+    """Cut the clips into segments; ``mirror`` appends each clip's left–right mirror
+    (``<name>~mirror``, ``mgpipe.motion.mirror``) after all the clips."""
+    clips, cuts = build_segments(clip_paths, length, blend)
+    mirrored = [False] * len(clips)
+    if mirror:
+        rig = Rig.from_skeleton(clips[0].skeleton)
+        try:
+            plan = mirror_plan(rig)
+        except InputError as err:
+            raise InputError(clips[0].path, None, err.expected, err.found) from None
+        clips = clips + [mirror_clip(c, plan, rig) for c in clips]
+        cuts = cuts + cuts
+        mirrored += [True] * len(mirrored)
+    seg_clip = np.concatenate([np.full(len(c), k) for k, c in enumerate(cuts)]).astype(np.int64)
+    seg_start = np.array([attrs for c in cuts for attrs, _ in c], dtype=np.int64)
+    seg_stop = np.array([b for c in cuts for _, b in c], dtype=np.int64)
+    offset = np.concatenate([[0], np.cumsum([c.n_frames for c in clips])]).astype(np.int64)
+    shas = [c.source_sha256 for c in clips]
+    c0 = clips[0]
+    ids = [clip_identity(c, m) for c, m in zip(clips, mirrored)]
+    fp = fingerprint(ids, length, blend, c0.skeleton_sha256)
+    with write_h5(path) as h5:
+        attrs = h5.attrs
+        attrs["format"] = SEGMENTS_FORMAT
+        attrs["format_version"] = FORMAT_VERSION
+        attrs["length"] = length
+        attrs["blend"] = blend
+        attrs["fps"] = c0.fps
+        attrs["fingerprint"] = fp
+        attrs["skeleton_sha256"] = c0.skeleton_sha256
+        attrs["meters_per_unit"] = c0.skeleton.meters_per_unit
+        attrs["angle_unit"] = c0.motion.angle_unit
+        attrs["mirror"] = bool(mirror)
+        write_dataset(h5, "clip_names", string_array([c.name for c in clips]))
+        write_dataset(h5, "clip_files", string_array([str(c.path) for c in clips]))
+        write_dataset(h5, "clip_sha256", string_array(shas))
+        write_dataset(h5, "clip_subjects", string_array([c.subject for c in clips]))
+        write_dataset(h5, "clip_mirrored", np.array(mirrored, dtype=bool))
+        write_dataset(h5, "clip_offset", offset)
+        write_dataset(h5, "segment_clip", seg_clip)
+        write_dataset(h5, "segment_start", seg_start)
+        write_dataset(h5, "segment_stop", seg_stop)
+        write_dataset(h5, "joint_names", string_array(c0.joint_names))
+        write_dataset(h5, "parents", Rig.from_skeleton(c0.skeleton).parents)
+        write_dataset(
+            h5, "root_translation", np.concatenate([c.root_translation for c in clips]), True
+        )
+        write_dataset(
+            h5, "local_rotations", np.concatenate([c.local_rotations for c in clips]), True
+        )
+        write_dataset(h5, "positions", np.concatenate([c.positions for c in clips]), True)
+        # contact labels, computed per clip (never across a clip boundary): mgpipe.motion.contacts
+        parents = Rig.from_skeleton(c0.skeleton).parents
+        mpu = c0.skeleton.meters_per_unit
+        labels = [clip_contacts(c.positions, c.joint_names, parents, c.fps, mpu) for c in clips]
+        write_dataset(h5, "contacts", np.concatenate(labels).astype(np.uint8), True)
+        attrs["contact_rule"] = DEFAULT_RULE.describe()
+        write_amc_layout(h5, c0.motion)
+        write_dataset(h5, "skeleton_asf", np.array(c0.skeleton.text, dtype=object))
+    return read_segments(path)
+
+
+def read_segments(path: str | os.PathLike, frames: bool | Collection[str] = True) -> Segments:
+    """Read a segments file; ``frames=False`` leaves the per-frame arrays empty (T = 0) for stages
+    that need only the nodes (the graph), skipping most of the file's bytes; a collection of
+    names (``root_translation``, ``local_rotations``, ``positions``) reads only those (render
+    needs only the positions: at 1M frames the rotations are 0.7 GB of gzip)."""
+    with open_h5(path, SEGMENTS_FORMAT, "segments", "mgpipe segment") as h5:
+
+        def frame_data(name: str) -> np.ndarray:
+            ds = h5[name]
+            want = frames if isinstance(frames, bool) else name in frames
+            return finite_array(h5, name) if want else np.empty((0,) + ds.shape[1:], ds.dtype)
+
+        attrs = h5.attrs
+        asf = str_scalar(h5["skeleton_asf"])
+        template = read_amc_layout(
+            h5,
+            channels=np.zeros((0, len(h5["channel_bones"]))),
+            frame_numbers=np.zeros(0, dtype=np.int64),
+        )
+        return Segments(
+            length=int(attrs["length"]),
+            blend=int(attrs["blend"]),
+            fps=checked_fps(h5),
+            clip_names=str_list(h5["clip_names"]),
+            clip_files=str_list(h5["clip_files"]),
+            clip_sha256=str_list(h5["clip_sha256"]),
+            clip_offset=h5["clip_offset"][()],
+            seg_clip=h5["segment_clip"][()],
+            seg_start=h5["segment_start"][()],
+            seg_stop=h5["segment_stop"][()],
+            joint_names=str_list(h5["joint_names"]),
+            parents=h5["parents"][()],
+            root_translation=frame_data("root_translation"),
+            local_rotations=frame_data("local_rotations"),
+            positions=frame_data("positions"),
+            asf_text=asf,
+            skeleton_sha256=str(attrs["skeleton_sha256"]),
+            meters_per_unit=float(attrs["meters_per_unit"]),
+            amc_template=template,
+            fingerprint=str(attrs["fingerprint"]),
+            path=str(path),
+            clip_subjects=(
+                str_list(h5["clip_subjects"])
+                if "clip_subjects" in h5
+                else [""] * len(h5["clip_names"])
+            ),
+            clip_mirrored=(
+                h5["clip_mirrored"][()].astype(bool)
+                if "clip_mirrored" in h5
+                else np.zeros(len(h5["clip_names"]), dtype=bool)
+            ),
+            # labels are small (T × 4 bytes) and the graph needs them: always read
+            contacts=h5["contacts"][()].astype(bool) if "contacts" in h5 else None,
+        )
