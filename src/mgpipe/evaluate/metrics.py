@@ -281,7 +281,7 @@ def evaluate(
             report["sources"].append({"name": Path(s).name, **one(s)})
     rows = None
     if path is not None:
-        from ..synth.synthesis import read_path
+        from ..io.pathtable import read_path
 
         rows = read_path(path)
     out_labels = None

@@ -9,6 +9,7 @@ changes; every other joint's local rotation is carried through untouched.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -161,7 +162,7 @@ def blend(
     b_local: np.ndarray,
     weights: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Blend two aligned pose windows frame by frame: lerp the root position, slerp every joint.
+    """The report's sinusoidal blend: lerp the root position, slerp every joint, frame by frame.
 
     ``a_*`` is the outgoing motion (weight ``1 − w``), ``b_*`` the incoming one (weight ``w``);
     shapes (Nb,3) and (Nb,J,4), ``weights`` (Nb,).
@@ -170,9 +171,6 @@ def blend(
     t = (1.0 - w)[:, None] * a_translation + w[:, None] * b_translation
     q = slerp(a_local, b_local, w[:, None])
     return t, q
-
-
-TRANSITIONS = ("blend", "inertialize")
 
 
 def decay_quintic(x0: np.ndarray, v0: np.ndarray, nb: int) -> np.ndarray:
@@ -196,13 +194,17 @@ def inertialize(
     a_local: np.ndarray,
     b_translation: np.ndarray,
     b_local: np.ndarray,
+    weights: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Inertialization across a transition: the incoming motion (``b_*``, (Nb,3) and (Nb,J,4))
-    from the window's first frame on, plus the offset from the outgoing one (``a_*``) there,
-    decaying to zero over the window (``decay_quintic``) from the offset's value and velocity at
-    the switch. So frame 0 is the outgoing pose moving at the outgoing speed, the last frame is
-    the incoming one; only the outgoing window's first two frames are used. Rotations: the
-    offset ``a ⊗ b⁻¹`` per joint as a rotation vector, each component decayed."""
+    """Inertialization: the new segment plus the old one's offset at the switch, decaying.
+
+    Precisely: the incoming motion (``b_*``, (Nb,3) and (Nb,J,4)) from the window's first frame
+    on, plus the offset from the outgoing one (``a_*``) there, decaying to zero over the window
+    (``decay_quintic``) from the offset's value and velocity at the switch. So frame 0 is the
+    outgoing pose moving at the outgoing speed, the last frame is the incoming one; only the
+    outgoing window's first two frames are used. Rotations: the offset ``a ⊗ b⁻¹`` per joint as
+    a rotation vector, each component decayed. ``weights`` (the ``Transition`` signature's) is
+    not used: the decay is its own."""
     nb = a_translation.shape[0]
     if nb < 2:
         return b_translation.copy(), b_local.copy()
@@ -222,3 +224,20 @@ def inertialize(
     q = quat_mul(q_off, b_local)
     q[-1] = b_local[-1]
     return t, q
+
+
+#: A transition method: the aligned outgoing window (``a_translation`` (Nb,3), ``a_local``
+#: (Nb,J,4)), the incoming one (``b_*``) and the report's weights (``blend_weights(Nb)``) →
+#: the window as output (translation, local rotations).
+Transition = Callable[
+    [np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]
+]
+
+#: The transition methods by name: ``synthesis`` calls the one it is given, and the CLI's
+#: ``--transition`` (choices; help from each docstring's first line) and the workflow schema's
+#: ``synthesis.transition`` enum list these keys. A new method is one function and one line here.
+TRANSITIONS: dict[str, Transition] = {
+    "blend": blend,
+    "inertialize": inertialize,
+}
+DEFAULT_TRANSITION = "blend"  # the report's

@@ -13,9 +13,10 @@ already costs more than the best complete one is dropped (the bound); the first 
 of the best walk are kept and the search starts again from there.
 
 A candidate's root track needs no pose: every segment's root track, travel and facing are tabled
-once from the segments file, and a walk's ground transform is composed with the report's
-alignment rule (``blend.align``) on those tables, vectorised over all candidates of a search level.
-The planned ``Walk`` is assembled by ``synthesis.assemble`` exactly like a random one.
+once from the segments file (``tracks``), and a walk's ground transform is composed with the
+report's alignment rule (``blend.align``) on those tables, vectorised over all candidates of a
+search level.
+The planned ``Walk`` is assembled by ``assembly.assemble`` exactly like a random one.
 """
 
 from __future__ import annotations
@@ -24,15 +25,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import uniform_filter1d
 
 from ..core.errors import InputError
 from ..graph.segments import Segments
-from ..motion.blend import GroundTransform, root_facing, root_global
-from .ground_path import GroundPath, median_speed, project, track
-from .synthesis import Walk, WalkGraph
-
-TRAVEL_SMOOTH_S = 1.0  # travel is measured on the root smoothed over a stride (no sway)
+from ..motion.blend import GroundTransform
+from .ground_path import GroundPath, project, track
+from .tracks import SegmentTracks, segment_tracks
+from .walk import Walk, check_start
+from .walkgraph import WalkGraph
 
 
 @dataclass(frozen=True)
@@ -50,44 +50,26 @@ class FollowParams:
     tolerance: float = 0.5  # metres: a p95 deviation above it is reported as not followed
 
     def check(self) -> None:
-        bad = [
-            (k, v)
-            for k, v in (("horizon", self.horizon), ("commit", self.commit))
-            if not (math.isfinite(v) and v > 0)
-        ]
-        if bad:
-            raise InputError(
-                None,
-                None,
-                "expected --horizon and --commit > 0 seconds",
-                "found " + ", ".join(f"--{k} {v:g}" for k, v in bad),
-            )
+        """Each setting in its range, naming the first that is not (the CLI shows its flag)."""
+        for name in ("horizon", "commit"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise InputError.of_param(name, "expected seconds > 0", f"found {v:g}")
         if self.commit > self.horizon:
-            raise InputError(
-                None,
-                None,
-                "expected --commit ≤ --horizon",
-                f"found {self.commit:g} > {self.horizon:g}",
+            raise InputError.of_param(
+                "commit",
+                f"expected at most the horizon ({self.horizon:g} s)",
+                f"found {self.commit:g}",
             )
-        if not (math.isfinite(self.behind_weight) and self.behind_weight >= 0):
-            raise InputError(
-                None, None, "expected a behind weight ≥ 0", f"found {self.behind_weight}"
-            )
-        if not (math.isfinite(self.transition_cost) and self.transition_cost >= 0):
-            raise InputError(
-                None, None, "expected --transition-cost ≥ 0", f"found {self.transition_cost}"
-            )
+        for name in ("behind_weight", "transition_cost"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise InputError.of_param(name, "expected a number ≥ 0", f"found {v}")
         if not (math.isfinite(self.tolerance) and self.tolerance > 0):
-            raise InputError(
-                None, None, "expected --tolerance > 0 metres", f"found {self.tolerance}"
-            )
-        if self.sample < 1 or self.max_frontier < 1:
-            raise InputError(
-                None,
-                None,
-                "expected sample ≥ 1 and max_frontier ≥ 1",
-                f"found {self.sample}, {self.max_frontier}",
-            )
+            raise InputError.of_param("tolerance", "expected metres > 0", f"found {self.tolerance}")
+        for name in ("sample", "max_frontier"):
+            if getattr(self, name) < 1:
+                raise InputError.of_param(name, "expected ≥ 1", f"found {getattr(self, name)}")
 
 
 @dataclass
@@ -103,109 +85,6 @@ class FollowStats:
     finished: bool = False
     source_speed: float = float("nan")
     planned: np.ndarray | None = None  # (F, 2) root on the ground as planned, metres
-
-
-# --------------------------------------------------------------------------------------------
-# tables
-
-
-@dataclass
-class SegmentTracks:
-    """Per segment, in metres and relative to its first frame: what a candidate's cost needs.
-
-    ``rel`` (N, K, 2) root (x, z) at the sampled frames ``ks`` (K,); ``travel`` (N, K) arc length
-    of the smoothed root from frame 0. ``*_b``: the same at frame len − Nb, where a transition out
-    of the segment starts blending; ``nat_*``: at frame len (the natural successor's first frame).
-    ``facing0``/``facing_b``: root facing at frame 0 and at len − Nb. ``full`` (N, Lmax, 2): every
-    frame, for the planned track.
-    """
-
-    length: np.ndarray
-    ks: np.ndarray
-    rel: np.ndarray
-    travel: np.ndarray
-    full: np.ndarray
-    facing0: np.ndarray
-    facing_b: np.ndarray
-    rel_b: np.ndarray
-    travel_b: np.ndarray
-    nat: np.ndarray
-    nat_rel: np.ndarray
-    nat_travel: np.ndarray
-    rel_end: np.ndarray  # (N, 2) last frame
-    travel_end: np.ndarray  # (N,)
-    facing_end: np.ndarray  # (N,)
-    origin: np.ndarray  # (N, 2) first frame's (x, z) in metres
-    offsets: np.ndarray  # (N+1,) CSR of successors
-    succ: np.ndarray  # (E,)
-    nb: int
-    fps: float
-    speed: float  # median source speed, m/s
-
-
-def segment_tracks(segments: Segments, graph: WalkGraph, sample: int) -> SegmentTracks:
-    """Tabulate every segment's root track (vectorised over segments and frames)."""
-    mpu = segments.meters_per_unit
-    fps = segments.fps
-    xz = segments.root_translation[:, [0, 2]] * mpu  # (T, 2)
-    face = root_facing(root_global(segments.local_rotations[:, 0], segments.rig.axes[0]))
-    off = segments.clip_offset
-    w = max(int(round(TRAVEL_SMOOTH_S * fps)), 1)
-    travel = np.zeros(xz.shape[0])
-    clips = []
-    for c in range(len(off) - 1):  # one smoothing per clip (a handful)
-        a, b = int(off[c]), int(off[c + 1])
-        clips.append(xz[a:b])
-        sm = uniform_filter1d(xz[a:b], size=min(w, b - a), axis=0, mode="nearest")
-        travel[a:b] = np.concatenate(
-            [[0.0], np.cumsum(np.linalg.norm(np.diff(sm, axis=0), axis=1))]
-        )
-    length = (segments.seg_stop - segments.seg_start).astype(np.int64)
-    row0 = segments.seg_row_start
-    nb = segments.blend
-    lmax = int(length.max())
-    t_last = xz.shape[0] - 1
-    fidx = np.minimum(row0[:, None] + np.arange(lmax)[None], t_last)  # (N, Lmax)
-    full = xz[fidx] - xz[row0][:, None]
-    ks = np.arange(0, lmax, sample)
-    b_row = row0 + np.maximum(length - nb, 0)
-    nat = segments.natural_next()
-    e_row = np.minimum(row0 + length, t_last)  # frame len = the natural successor's first
-    n = segments.n
-    deg = np.zeros(n, dtype=np.int64)
-    for i, t in graph.targets.items():
-        deg[i] = t.size
-    offsets = np.concatenate([[0], np.cumsum(deg)])
-    succ = np.zeros(int(offsets[-1]), dtype=np.int64)
-    for i, t in graph.targets.items():
-        succ[offsets[i] : offsets[i + 1]] = t
-    return SegmentTracks(
-        length=length,
-        ks=ks,
-        rel=full[:, ks],
-        travel=travel[fidx[:, ks]] - travel[row0][:, None],
-        full=full,
-        facing0=face[row0],
-        facing_b=face[b_row],
-        rel_b=xz[b_row] - xz[row0],
-        travel_b=travel[b_row] - travel[row0],
-        nat=nat,
-        nat_rel=xz[e_row] - xz[row0],
-        nat_travel=travel[e_row] - travel[row0],
-        rel_end=xz[row0 + length - 1] - xz[row0],
-        travel_end=travel[row0 + length - 1] - travel[row0],
-        facing_end=face[row0 + length - 1],
-        origin=xz[row0],
-        offsets=offsets,
-        succ=succ,
-        nb=nb,
-        fps=fps,
-        speed=median_speed(clips, fps),
-    )
-
-
-# --------------------------------------------------------------------------------------------
-# search
 
 
 @dataclass
@@ -494,16 +373,9 @@ def plan_follow(
     """
     params = params or FollowParams()
     params.check()
-    if start is not None and start not in graph.targets:
-        raise InputError(
-            graph.path,
-            None,
-            f"expected --start to be a node of the graph ({graph.nodes.size} nodes, "
-            f"e.g. {graph.nodes[0]})",
-            f"found {start}",
-        )
+    check_start(graph, start)
     if max_frames is not None and max_frames <= 0:
-        raise InputError(None, None, "expected --frames N > 0", f"found {max_frames}")
+        raise InputError.of_param("max_frames", "expected a frame count > 0", f"found {max_frames}")
     tabs = segment_tracks(segments, graph, params.sample)
     if max_frames is None:
         v = tabs.speed if math.isfinite(tabs.speed) and tabs.speed > 0.05 else 0.05

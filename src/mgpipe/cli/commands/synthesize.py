@@ -6,6 +6,9 @@ import argparse
 from pathlib import Path
 
 from ...core.errors import InputError
+from ...motion.blend import DEFAULT_TRANSITION, TRANSITIONS
+from ...synth.footskate.params import DEFAULT_FOOT_CLEANUP, FOOT_CLEANUP
+from ...synth.walk import MAX_FRAMES
 from ..options import SEED_HELP, integer, non_negative, positive, seed
 
 
@@ -19,9 +22,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--frames",
         "-n",
-        type=_frames,
+        dest="n_frames",  # the library's name: its errors then name this flag
+        metavar="N",
+        type=integer(1, MAX_FRAMES, "a frame count"),
         default=None,
-        help="output length N in frames, 1 ≤ N ≤ 1,000,000,000 (synthesis.MAX_FRAMES); "
+        help=f"output length N in frames, 1 ≤ N ≤ {MAX_FRAMES:,} (synth.walk.MAX_FRAMES); "
         "with --follow a cap (by default the motion ends with the path)",
     )
     parser.add_argument("--seed", type=seed, default=0, help=SEED_HELP + "; --follow draws nothing")
@@ -34,6 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--path", default=None, help="write the walk as TSV (one row per segment)")
     parser.add_argument(
         "--format",
+        dest="fmt",
         choices=["amc", "bvh"],
         default=None,
         help="default: from the output's extension (.bvh → bvh, else amc)",
@@ -45,17 +51,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--transition",
-        choices=["blend", "inertialize"],
-        default="blend",
-        help="how a transition is smoothed: the report's sinusoidal blend (default) or "
-        "inertialization (the new segment plus the old one's offset, decaying over the window)",
+        choices=list(TRANSITIONS),
+        default=DEFAULT_TRANSITION,
+        help=f"how a transition is smoothed (default {DEFAULT_TRANSITION}): "
+        + "; ".join(f"{name}: {_summary(fn)}" for name, fn in TRANSITIONS.items()),
     )
     parser.add_argument(
         "--foot-cleanup",
-        choices=["all", "seams", "off"],
-        default="all",
-        help="pin planted feet (footskate cleanup, two-bone leg IK): every contact (default), "
-        "only contacts near a blend (elsewhere the output stays the source, bit for bit), or off",
+        choices=list(FOOT_CLEANUP),
+        default=DEFAULT_FOOT_CLEANUP,
+        help="pin planted feet (footskate cleanup, two-bone leg IK): all: every contact; "
+        "seams: only contacts near a blend (elsewhere the output stays the source, bit for bit); "
+        f"off (default {DEFAULT_FOOT_CLEANUP})",
     )
     group = parser.add_argument_group("path following (docs/follow.md)")
     group.add_argument(
@@ -119,20 +126,21 @@ def _path_file(follow: str | None) -> list[str]:
     return [follow] if follow is not None and Path(follow).is_file() else []
 
 
-def _frames(text: str) -> int:
-    from ...synth.synthesis import MAX_FRAMES
-
-    return integer(1, MAX_FRAMES, "a frame count")(text)
+def _summary(fn) -> str:
+    """A transition function's help: its docstring's first line."""
+    first = (fn.__doc__ or "").strip().split("\n")[0].rstrip(".").replace("``", "")
+    return (first[:1].lower() + first[1:]).replace("%", "%%")
 
 
 def _synthesize(args: argparse.Namespace) -> int:
     from ...graph.segments import read_segments
-    from ...synth.synthesis import load_graph, write_synthesis
+    from ...synth.synthesis import write_synthesis
+    from ...synth.walkgraph import load_graph
 
-    fmt = args.format or ("bvh" if Path(args.output).suffix.lower() == ".bvh" else "amc")
+    fmt = args.fmt or ("bvh" if Path(args.output).suffix.lower() == ".bvh" else "amc")
     if args.follow is not None:
         return _follow(args, fmt)
-    if args.frames is None:
+    if args.n_frames is None:
         raise InputError.of_option(
             "--frames", "expected --frames N (or --follow PATH)", "found neither"
         )
@@ -141,7 +149,7 @@ def _synthesize(args: argparse.Namespace) -> int:
 
     def note(w) -> str:
         return (
-            f"frames={args.frames} seed={args.seed} start={w.start} "
+            f"frames={args.n_frames} seed={args.seed} start={w.start} "
             f"segments={seg.fingerprint}{' hard-cut' if args.hard_cut else ''} "
             f"{_transition_note(args)}foot-cleanup={args.foot_cleanup}"
         )
@@ -150,14 +158,14 @@ def _synthesize(args: argparse.Namespace) -> int:
         args.output,
         graph,
         seg,
-        args.frames,
+        args.n_frames,
         args.seed,
         args.start,
         hard_cut=args.hard_cut,
         fmt=fmt,
         path_tsv=args.path,
         note=note,
-        foot_cleanup=None if args.foot_cleanup == "off" else args.foot_cleanup,
+        foot_cleanup=args.foot_cleanup,
         transition=args.transition,
     )
     print(
@@ -171,7 +179,7 @@ def _synthesize(args: argparse.Namespace) -> int:
 def _transition_note(args: argparse.Namespace) -> str:
     """The header's word for a transition method other than the report's (none for it, so the
     report's outputs keep their bytes)."""
-    return "" if args.transition == "blend" else f"transition={args.transition} "
+    return "" if args.transition == DEFAULT_TRANSITION else f"transition={args.transition} "
 
 
 def _follow(args: argparse.Namespace, fmt: str) -> int:
@@ -180,15 +188,13 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
     import time
 
     from ...graph.segments import read_segments
+    from ...synth.assembly import assemble
     from ...synth.follow import FollowParams, plan_follow
+    from ...synth.footskate.params import cleanup_params
     from ...synth.ground_path import follow_metrics, load_path
-    from ...synth.synthesis import (
-        MotionWriter,
-        assemble,
-        clean_synthesis,
-        load_graph,
-        write_outputs,
-    )
+    from ...synth.synthesis import clean_synthesis
+    from ...synth.walkgraph import load_graph
+    from ...synth.writer import MotionWriter, write_outputs
 
     path = load_path(args.follow)
     given = {
@@ -202,14 +208,15 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
     MotionWriter(seg, fmt, 1)  # an unknown format fails before any work
     graph = load_graph(args.graph, seg)
     t0 = time.perf_counter()
-    walk, stats = plan_follow(graph, seg, path, params, max_frames=args.frames, start=args.start)
+    walk, stats = plan_follow(graph, seg, path, params, max_frames=args.n_frames, start=args.start)
     took = time.perf_counter() - t0
     synth = assemble(seg, walk, hard_cut=args.hard_cut, transition=args.transition)
-    if args.foot_cleanup != "off":
-        synth = clean_synthesis(seg, synth, args.foot_cleanup)
+    cleanup = cleanup_params(args.foot_cleanup)
+    if cleanup is not None:
+        synth = clean_synthesis(seg, synth, cleanup)
     note = (
         f"follow={path.describe()} horizon={params.horizon:g} commit={params.commit:g} "
-        f"transition_cost={params.transition_cost:g} frames={args.frames} "
+        f"transition_cost={params.transition_cost:g} frames={args.n_frames} "
         f"start={int(walk.nodes[0])} segments={seg.fingerprint}"
         f"{' hard-cut' if args.hard_cut else ''} {_transition_note(args)}"
         f"foot-cleanup={args.foot_cleanup}"
@@ -239,7 +246,7 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
             f"worst {m['deviation_max_m']:.2f} m (the best motion found is written)",
             file=sys.stderr,
         )
-    if not (m["finished"] or stats.finished) and args.frames is None:
+    if not (m["finished"] or stats.finished) and args.n_frames is None:
         print(
             f"WARNING {args.output}: the path is not finished: {m['progress_m']:.1f} of "
             f"{path.length:.1f} m in {m['seconds']:.1f} s (the frame cap without --frames)",

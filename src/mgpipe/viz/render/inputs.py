@@ -18,9 +18,9 @@ from ...graph.distance import open_distances, sample_rows
 from ...graph.segments import Segments, read_segments
 from ...io.acclaim import parse_amc
 from ...io.graphml import GraphArrays, read_graph_arrays
+from ...io.pathtable import read_path
 from ...motion.kinematics import motion_positions
 from ...synth.ground_path import GroundPath
-from ...synth.synthesis import read_path
 
 
 @dataclass
