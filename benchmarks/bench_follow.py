@@ -30,9 +30,12 @@ from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.segments import write_segments
 from mgpipe.io.store import convert
 from mgpipe.motion.kinematics import forward_kinematics
+from mgpipe.synth.assembly import assemble
 from mgpipe.synth.follow import FollowParams, plan_follow
 from mgpipe.synth.ground_path import follow_metrics, load_path
-from mgpipe.synth.synthesis import assemble, load_graph, plan_walk, write_outputs
+from mgpipe.synth.walk import plan_walk
+from mgpipe.synth.walkgraph import load_graph
+from mgpipe.synth.writer import write_outputs
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO.parent / "shared" / "data"

@@ -28,15 +28,12 @@ from mgpipe.graph.segments import read_segments, write_segments
 from mgpipe.io.acclaim import write_amc
 from mgpipe.io.store import convert
 from mgpipe.motion.ik import dof_limits
-from mgpipe.synth.footskate import cleanup, walk_labels
-from mgpipe.synth.synthesis import (
-    AMC_DECIMALS,
-    assemble,
-    load_graph,
-    plan_walk,
-    to_motion,
-    write_synthesis,
-)
+from mgpipe.synth.assembly import assemble
+from mgpipe.synth.footskate import CleanupParams, cleanup, walk_labels
+from mgpipe.synth.synthesis import write_synthesis
+from mgpipe.synth.walk import plan_walk
+from mgpipe.synth.walkgraph import load_graph
+from mgpipe.synth.writer import AMC_DECIMALS, to_motion
 
 REPO = Path(__file__).resolve().parents[1]
 SETS = {
@@ -82,12 +79,13 @@ def measure(name: str, root: Path, asf: str, pattern: str, n: int, seed: int) ->
                 seg.fps,
                 blended=synth.blended,
                 meters_per_unit=seg.meters_per_unit,
+                params=CleanupParams(scope="seams"),
             )[2]
 
         runs = interleaved(
             {
                 "raw": lambda: write_synthesis(
-                    tmp / "raw.amc", graph, seg, n, seed, path_tsv=tmp / "r.tsv"
+                    tmp / "raw.amc", graph, seg, n, seed, path_tsv=tmp / "r.tsv", foot_cleanup="off"
                 ),
                 "all": lambda: write_synthesis(
                     tmp / "all.amc", graph, seg, n, seed, path_tsv=tmp / "a.tsv", foot_cleanup="all"

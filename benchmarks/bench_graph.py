@@ -290,7 +290,7 @@ def read_case(label: str, path: Path, seg: Segments) -> None:
     import networkx as nx
 
     from mgpipe.io.graphml import read_graph_arrays
-    from mgpipe.synth.synthesis import load_graph
+    from mgpipe.synth.walkgraph import load_graph
 
     rep = 3 if path.stat().st_size < 1e8 else 1
     g = read_graph_arrays(path)

@@ -30,10 +30,13 @@ from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import open_distances, write_distances
 from mgpipe.graph.segments import read_segments, write_segments
 from mgpipe.io.acclaim import parse_asf
+from mgpipe.io.pathtable import read_path
 from mgpipe.io.store import convert
 from mgpipe.motion.mirror import MIRROR_SUFFIX
 from mgpipe.motion.retarget import fit_report
-from mgpipe.synth.synthesis import load_graph, read_path, synthesize, write_outputs
+from mgpipe.synth.synthesis import synthesize
+from mgpipe.synth.walkgraph import load_graph
+from mgpipe.synth.writer import write_outputs
 
 L, NB = 30, 10
 
@@ -93,7 +96,7 @@ def run_variant(work: Path, name: str, clips: list[Path], asf: Path, mirror: boo
     for s in args.seeds:
         amc, tsv = d / f"walk_{s}.amc", d / f"walk_{s}.tsv"
         if not (amc.exists() and tsv.exists()):
-            synth = synthesize(graph, seg, args.frames, s)
+            synth = synthesize(graph, seg, args.frames, s, foot_cleanup="off")
             write_outputs(amc, seg, synth, path_tsv=tsv)
         rep = evaluate(amc, asf, [seg_path], path=tsv)
         rows = read_path(tsv)

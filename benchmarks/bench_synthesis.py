@@ -25,7 +25,10 @@ from mgpipe.io.acclaim import write_amc
 from mgpipe.io.bvh import write_bvh
 from mgpipe.io.store import convert
 from mgpipe.motion.blend import align, blend, blend_weights
-from mgpipe.synth.synthesis import AMC_DECIMALS, assemble, load_graph, plan_walk, to_motion
+from mgpipe.synth.assembly import assemble
+from mgpipe.synth.walk import plan_walk
+from mgpipe.synth.walkgraph import load_graph
+from mgpipe.synth.writer import AMC_DECIMALS, to_motion
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 

@@ -45,25 +45,24 @@ from footskate_table import REPO, build  # noqa: E402
 from mgpipe.evaluate.metrics import evaluate, path_contacts  # noqa: E402
 from mgpipe.graph.segments import read_segments  # noqa: E402
 from mgpipe.io.acclaim import parse_amc, parse_asf  # noqa: E402
+from mgpipe.io.pathtable import read_path
 from mgpipe.motion.contacts import contact_points  # noqa: E402
 from mgpipe.motion.ik import chain_pose, dof_limits, find_legs, leg_reach, quat_to_matrix  # noqa: E402
 from mgpipe.motion.kinematics import motion_positions  # noqa: E402
+from mgpipe.synth.assembly import assemble
 from mgpipe.synth.footskate import (
     KNEE_SIGMA,
     MAX_LOWER_M,
+    CleanupParams,
     cleanup_bounds,
     in_scope,
     plan_contacts,
     walk_labels,
 )
-from mgpipe.synth.synthesis import (
-    assemble,
-    clean_synthesis,
-    load_graph,
-    plan_walk,
-    read_path,
-    write_outputs,
-)
+from mgpipe.synth.synthesis import clean_synthesis
+from mgpipe.synth.walk import plan_walk
+from mgpipe.synth.walkgraph import load_graph
+from mgpipe.synth.writer import write_outputs
 
 CLASSES = (
     "unpinned/foot",
@@ -117,9 +116,8 @@ def decompose(name: str, seed: int, frames: int, work: Path, opts: argparse.Name
     walk = plan_walk(graph, seg, frames, seed)
     synth = assemble(seg, walk)
     labels = walk_labels(seg, walk)
-    s2 = clean_synthesis(
-        seg, synth, "all", limits=limits, max_lower=opts.max_lower, knee_sigma=opts.knee_sigma
-    )
+    params = CleanupParams(scope="all", max_lower=opts.max_lower, knee_sigma=opts.knee_sigma)
+    s2 = clean_synthesis(seg, synth, params, limits=limits)
     rep = s2.cleanup
     d = work / name / f"resid_{seed}"
     d.mkdir(parents=True, exist_ok=True)

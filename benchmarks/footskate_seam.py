@@ -21,8 +21,11 @@ from matplotlib.figure import Figure
 from mgpipe.graph.segments import read_segments
 from mgpipe.motion.contacts import contact_points
 from mgpipe.motion.kinematics import forward_kinematics
+from mgpipe.synth.assembly import assemble
 from mgpipe.synth.footskate import walk_labels
-from mgpipe.synth.synthesis import assemble, clean_synthesis, load_graph, plan_walk
+from mgpipe.synth.synthesis import clean_synthesis
+from mgpipe.synth.walk import plan_walk
+from mgpipe.synth.walkgraph import load_graph
 
 
 def main() -> int:

@@ -39,18 +39,17 @@ from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import open_distances, write_distances
 from mgpipe.graph.segments import read_segments, write_segments
 from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.pathtable import read_path
 from mgpipe.io.store import convert
 from mgpipe.motion.contacts import ContactPenalty, window_labels
 from mgpipe.motion.ik import dof_limits, find_legs
 from mgpipe.motion.kinematics import Rig, motion_positions
-from mgpipe.synth.synthesis import (
-    assemble,
-    clean_synthesis,
-    load_graph,
-    plan_walk,
-    read_path,
-    write_outputs,
-)
+from mgpipe.synth.assembly import assemble
+from mgpipe.synth.footskate import CleanupParams
+from mgpipe.synth.synthesis import clean_synthesis
+from mgpipe.synth.walk import plan_walk
+from mgpipe.synth.walkgraph import load_graph
+from mgpipe.synth.writer import write_outputs
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO.parent / "shared" / "data"
@@ -168,7 +167,9 @@ def main() -> int:
                     t0 = time.perf_counter()
                     s2, frac = synth, 0.0
                     if variant != "off":
-                        s2 = clean_synthesis(seg, synth, variant, limits=limits)
+                        s2 = clean_synthesis(
+                            seg, synth, CleanupParams(scope=variant), limits=limits
+                        )
                         frac = s2.cleanup.changed.mean()
                     dt = time.perf_counter() - t0
                     d = work / name / f"out_{ca}_{seed}_{tr}_{variant}"

@@ -15,11 +15,13 @@ from mgpipe.evaluate.metrics import evaluate
 from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.segments import write_segments
+from mgpipe.io.pathtable import read_path
 from mgpipe.io.store import convert
 from mgpipe.motion.blend import root_facing, root_global
+from mgpipe.synth.assembly import assemble
 from mgpipe.synth.follow import FollowParams, plan_follow
 from mgpipe.synth.ground_path import follow_metrics, load_path, path_from_spec, track
-from mgpipe.synth.synthesis import assemble, load_graph, read_path
+from mgpipe.synth.walkgraph import load_graph
 
 # ---- paths ------------------------------------------------------------------------------------
 
@@ -193,7 +195,7 @@ def test_follows_a_line_and_a_figure_eight_closely(walk16):
 
 def test_without_the_search_a_walk_does_not_follow(walk16):
     """The deviation figure can fail: a random walk from the same start leaves the path."""
-    from mgpipe.synth.synthesis import plan_walk
+    from mgpipe.synth.walk import plan_walk
 
     path, walk, _, _, _ = _follow(walk16, "line:15")
     rnd = plan_walk(walk16["graph"], walk16["seg"], walk.n_frames, seed=3, start=int(walk.nodes[0]))
@@ -280,7 +282,7 @@ def test_render_draws_the_path_under_the_trajectory_and_on_the_ground(walk16, tm
 
     from mgpipe.io.graphml import GraphArrays
     from mgpipe.motion.kinematics import forward_kinematics
-    from mgpipe.synth.synthesis import write_outputs
+    from mgpipe.synth.writer import write_outputs
     from mgpipe.viz.render import RenderInputs, read_path_table, render_animation
     from mgpipe.viz.render.animation import TARGET
     from mgpipe.viz.render.figures import plot_trajectory

@@ -12,6 +12,7 @@ from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.segments import write_segments
 from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.pathtable import read_path
 from mgpipe.motion.contacts import (
     ContactPenalty,
     ContactRule,
@@ -34,7 +35,9 @@ from mgpipe.motion.ik import (
     solve_leg,
 )
 from mgpipe.motion.kinematics import Rig, euler_matrices, forward_kinematics, motion_to_pose
+from mgpipe.synth.assembly import assemble
 from mgpipe.synth.footskate import (
+    CleanupParams,
     StreamCleanup,
     cleanup,
     cleanup_bounds,
@@ -44,14 +47,10 @@ from mgpipe.synth.footskate import (
     source_floor,
     walk_labels,
 )
-from mgpipe.synth.synthesis import (
-    assemble,
-    clean_synthesis,
-    load_graph,
-    plan_walk,
-    read_path,
-    write_outputs,
-)
+from mgpipe.synth.synthesis import clean_synthesis
+from mgpipe.synth.walk import plan_walk
+from mgpipe.synth.walkgraph import load_graph
+from mgpipe.synth.writer import write_outputs
 
 # ---- contact labels ----------------------------------------------------------------------------
 
@@ -270,7 +269,7 @@ def walker_synth(request, tmp_path_factory, converted):
     out = {}
     limits, _ = cleanup_bounds(seg)
     for scope in ("seams", "all"):
-        clean = clean_synthesis(seg, synth, scope)  # as mgpipe synthesize cleans
+        clean = clean_synthesis(seg, synth, CleanupParams(scope=scope))  # as mgpipe synthesize
         amc, tsv = tmp / f"{scope}.amc", tmp / f"{scope}.tsv"
         write_outputs(amc, seg, clean, path_tsv=tsv)
         out[scope] = {"synth": clean, "report": clean.cleanup, "amc": amc, "tsv": tsv}
@@ -385,9 +384,7 @@ def test_a_skeleton_without_feet_is_left_alone():
     q = np.tile(np.array([0.0, 0.0, 0.0, 1.0]), (30, rig.n_joints, 1))
     rt = np.zeros((30, 3))
     labels = np.ones((30, 2, 2), bool)
-    q2, rt2, rep = cleanup(
-        rig, dof_limits(skel, rig), rt, q, labels, 120.0, scope="all", meters_per_unit=0.05
-    )
+    q2, rt2, rep = cleanup(rig, dof_limits(skel, rig), rt, q, labels, 120.0, meters_per_unit=0.05)
     assert np.array_equal(q2, q) and np.array_equal(rt2, rt) and rep.frames == 0
 
 
@@ -414,12 +411,17 @@ def test_streamed_cleanup_matches_the_whole_motion_with_a_bounded_buffer(walker_
             walker_synth["labels"],
             seg.fps,
             blended=raw.blended,
-            scope=scope,
             meters_per_unit=seg.meters_per_unit,
             floor=floor,
+            params=CleanupParams(scope=scope),
         )
         stream = StreamCleanup(
-            rig, limits, seg.fps, meters_per_unit=seg.meters_per_unit, scope=scope, floor=floor
+            rig,
+            limits,
+            seg.fps,
+            meters_per_unit=seg.meters_per_unit,
+            floor=floor,
+            params=CleanupParams(scope=scope),
         )
         chunks, a, held = [], 0, 0
         while a < n:
@@ -468,7 +470,7 @@ def test_streamed_synthesis_cleans_feet_like_the_in_memory_one(walker_synth, tmp
     assert (tmp_path / "s.tsv").read_text() == (tmp_path / "m.tsv").read_text()
     rows = read_path(tmp_path / "s.tsv")
     assert sum(r["cleanup_frames"] for r in rows) == mem.cleanup.frames > 0
-    for flag, cleaned in (("all", True), ("off", False)):
+    for flag in ("all", "off"):
         out = tmp_path / f"cli_{flag}.amc"
         args = [
             "synthesize",
@@ -487,7 +489,7 @@ def test_streamed_synthesis_cleans_feet_like_the_in_memory_one(walker_synth, tmp
         ]
         assert main(args) == 0
         got = parse_amc(out, seg.skeleton).channels
-        want = synthesize(graph, seg, 2000, 2, foot_cleanup="all" if cleaned else None)
+        want = synthesize(graph, seg, 2000, 2, foot_cleanup=flag)
         ref = tmp_path / f"ref_{flag}.amc"
         write_outputs(ref, seg, want)
         assert np.array_equal(got, parse_amc(ref, seg.skeleton).channels), flag

@@ -16,7 +16,7 @@ from mgpipe.graph.build import build_graph, to_networkx, write_graph
 from mgpipe.graph.distance import compute_distances
 from mgpipe.io import graphml
 from mgpipe.io.graphml import from_networkx, read_graph, read_graph_arrays
-from mgpipe.synth.synthesis import check_graph, load_graph
+from mgpipe.synth.walkgraph import check_graph, load_graph
 
 
 @pytest.fixture(scope="module")

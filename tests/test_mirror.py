@@ -15,6 +15,7 @@ from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.segments import write_segments
 from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.pathtable import read_path
 from mgpipe.io.store import convert, read_clip
 from mgpipe.motion.blend import root_facing, root_global
 from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_to_pose
@@ -28,7 +29,9 @@ from mgpipe.motion.mirror import (
     partner_names,
     skeleton_asymmetry,
 )
-from mgpipe.synth.synthesis import load_graph, read_path, synthesize, write_outputs
+from mgpipe.synth.synthesis import synthesize
+from mgpipe.synth.walkgraph import load_graph
+from mgpipe.synth.writer import write_outputs
 from mgpipe.viz.render import read_path_table
 
 
@@ -237,7 +240,9 @@ def test_segments_mirror_to_path_and_metrics(tmp_path):
     d = compute_distances(seg)
     res = build_graph(d.distances, seg, auto_coverage=0.5)
     write_graph(tmp_path / "g.graphml", res, seg, segments_fingerprint=seg.fingerprint)
-    synth = synthesize(load_graph(tmp_path / "g.graphml", seg), seg, 3000, seed=1)
+    synth = synthesize(
+        load_graph(tmp_path / "g.graphml", seg), seg, 3000, seed=1, foot_cleanup="off"
+    )
     write_outputs(tmp_path / "out.amc", seg, synth, path_tsv=tmp_path / "path.tsv")
     header = (tmp_path / "path.tsv").read_text().splitlines()[0].split("\t")
     assert header[8:10] == ["subject", "mirrored"]

@@ -26,8 +26,8 @@ from mgpipe.core.skeleton import Motion
 from mgpipe.evaluate import metrics
 from mgpipe.graph.segments import write_segments
 from mgpipe.io.acclaim import parse_amc, parse_asf, write_amc
+from mgpipe.io.pathtable import PATH_REQUIRED
 from mgpipe.io.store import FORMAT_VERSION, write_clip
-from mgpipe.synth.synthesis import PATH_REQUIRED
 from mgpipe.viz import render
 from mgpipe.viz.render import animation, camera, canvas, figures, inputs
 

@@ -17,15 +17,11 @@ from hostile import ERROR_LINE, build_tiny_pipeline, run
 
 from mgpipe.graph.segments import read_segments
 from mgpipe.motion.kinematics import Unwrap
-from mgpipe.synth import synthesis
-from mgpipe.synth.synthesis import (
-    MAX_FRAMES,
-    load_graph,
-    plan_walk,
-    synthesize,
-    write_outputs,
-    write_synthesis,
-)
+from mgpipe.synth import writer
+from mgpipe.synth.synthesis import synthesize, write_synthesis
+from mgpipe.synth.walk import MAX_FRAMES, plan_walk
+from mgpipe.synth.walkgraph import load_graph
+from mgpipe.synth.writer import write_outputs
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +51,7 @@ def test_unwrap_in_chunks_is_numpy_unwrap_bit_for_bit() -> None:
 def test_any_chunking_gives_the_same_bytes(loaded, tmp_path: Path, fmt, hard_cut) -> None:
     seg, graph = loaded
     n = 1777
-    whole = synthesize(graph, seg, n, seed=3, hard_cut=hard_cut)
+    whole = synthesize(graph, seg, n, seed=3, hard_cut=hard_cut, foot_cleanup="off")
     ref, ref_tsv = tmp_path / f"ref.{fmt}", tmp_path / "ref.tsv"
     write_outputs(ref, seg, whole, fmt=fmt, path_tsv=ref_tsv, chunk=n)
     for chunk, batch in [(1, 1), (7, 3), (64, 2), (500, 4096), (8192, 5)]:
@@ -71,6 +67,7 @@ def test_any_chunking_gives_the_same_bytes(loaded, tmp_path: Path, fmt, hard_cut
             path_tsv=tsv,
             chunk=chunk,
             batch=batch,
+            foot_cleanup="off",
         )
         assert out.read_bytes() == ref.read_bytes(), (chunk, batch)
         assert tsv.read_bytes() == ref_tsv.read_bytes(), (chunk, batch)
@@ -81,8 +78,8 @@ def test_any_chunking_gives_the_same_bytes(loaded, tmp_path: Path, fmt, hard_cut
 
 def test_a_shorter_output_is_a_prefix_of_a_longer_one(loaded, tmp_path: Path) -> None:
     seg, graph = loaded
-    write_synthesis(tmp_path / "a.amc", graph, seg, 5000, 1, chunk=300)
-    write_synthesis(tmp_path / "b.amc", graph, seg, 1234, 1, chunk=50)
+    write_synthesis(tmp_path / "a.amc", graph, seg, 5000, 1, chunk=300, foot_cleanup="off")
+    write_synthesis(tmp_path / "b.amc", graph, seg, 1234, 1, chunk=50, foot_cleanup="off")
     a = (tmp_path / "a.amc").read_text().split("\n1235\n")[0]
     assert (tmp_path / "b.amc").read_text() == a + "\n"
 
@@ -149,7 +146,7 @@ def test_a_full_disk_mid_write_leaves_nothing(built, tmp_path, monkeypatch, caps
         fh = real_open(path, mode, *a, **k)
         return Full(fh) if "w" in mode and Path(path).name.startswith(".s.amc.") else fh
 
-    monkeypatch.setattr(synthesis, "open", fake_open, raising=False)
+    monkeypatch.setattr(writer, "open", fake_open, raising=False)
     out = tmp_path / "s.amc"
     argv = ["synthesize", built / "graph.graphml", built / "segments.h5", "-o", out]
     assert run(argv + ["-n", "200000", "--path", tmp_path / "p.tsv"]) == 2

@@ -8,29 +8,28 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 import pytest
-from conftest import FIXTURES, dataset_file, dataset_files
+from conftest import FIXTURES, REPO, dataset_file, dataset_files
 from scipy.spatial.transform import Rotation
 
-import mgpipe.synth.synthesis as synthesis
 from mgpipe.cli.main import main
 from mgpipe.core.skeleton import Motion
 from mgpipe.evaluate.metrics import evaluate, motion_metrics
 from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.segments import Segments, write_segments
+from mgpipe.io import pathtable
 from mgpipe.io.acclaim import parse_amc, parse_asf, parse_asf_text
 from mgpipe.io.bvh import read_bvh
+from mgpipe.io.pathtable import read_path
 from mgpipe.io.store import read_clip, write_clip
 from mgpipe.motion.blend import GroundTransform, rot_y
 from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_positions, pose_to_channels
-from mgpipe.synth.synthesis import (
-    assemble,
-    load_graph,
-    plan_walk,
-    read_path,
-    synthesize,
-    write_outputs,
-)
+from mgpipe.synth import assembly, writer
+from mgpipe.synth.assembly import assemble
+from mgpipe.synth.synthesis import synthesize
+from mgpipe.synth.walk import plan_walk
+from mgpipe.synth.walkgraph import load_graph
+from mgpipe.synth.writer import write_outputs
 
 L, NB = 30, 10
 
@@ -221,7 +220,7 @@ def test_seam_of_a_turned_copy_is_invisible_synthetic(tmp_path, root_axis):
     )
     skel = parse_asf_text(text, "tiny_axis.asf")
     seg, g, clip, n = _seam_case(tmp_path, skel, tiny_walk(skel, 300, 0.2, 0.5), k=3)
-    s = synthesize(g, seg, n, seed=0, start=0)
+    s = synthesize(g, seg, n, seed=0, start=0, foot_cleanup="off")
     assert s.walk.transition.sum() >= 1 and s.blended.sum() == NB
     np.testing.assert_allclose(s.root_translation, clip.root_translation[:n], atol=1e-9)
     assert rot_err(s.local_rotations, clip.local_rotations[:n]) < 1e-9
@@ -235,7 +234,7 @@ def test_seam_of_a_turned_copy_is_invisible_walker(tmp_path, dataset, amc, a):
     m = parse_amc(dataset_file(dataset, amc), skel)
     m.channels, m.frame_numbers = m.channels[a : a + 400], m.frame_numbers[a : a + 400]
     seg, g, clip, n = _seam_case(tmp_path, skel, m, k=4)
-    s = synthesize(g, seg, n, seed=0, start=0)
+    s = synthesize(g, seg, n, seed=0, start=0, foot_cleanup="off")
     np.testing.assert_allclose(s.root_translation, clip.root_translation[:n], atol=1e-9)
     assert rot_err(s.local_rotations, clip.local_rotations[:n]) < 1e-9
     rig = Rig.from_skeleton(skel)
@@ -247,8 +246,8 @@ def test_seam_test_can_fail_without_alignment(tmp_path, monkeypatch):
     """Negative control: skip the re-alignment and the copy lands 90° off, metres away."""
     skel = parse_asf(FIXTURES / "tiny.asf")
     seg, g, clip, n = _seam_case(tmp_path, skel, tiny_walk(skel, 300, 0.2, 0.5), k=3)
-    monkeypatch.setattr(synthesis, "align", lambda *a, **k: GroundTransform())
-    s = synthesize(g, seg, n, seed=0, start=0)
+    monkeypatch.setattr(assembly, "align", lambda *a, **k: GroundTransform())
+    s = synthesize(g, seg, n, seed=0, start=0, foot_cleanup="off")
     assert np.abs(s.root_translation - clip.root_translation[:n]).max() > 10
     assert rot_err(s.local_rotations, clip.local_rotations[:n]) > 1.0
 
@@ -259,7 +258,7 @@ def test_seam_test_can_fail_without_alignment(tmp_path, monkeypatch):
 def test_natural_frames_are_the_source_frames(tiny):
     tmp, seg, gpath = tiny
     g = load_graph(gpath, seg)
-    s = synthesize(g, seg, 2000, seed=3)
+    s = synthesize(g, seg, 2000, seed=3, foot_cleanup="off")
     rows = read_path_rows(s, seg)
     lq = seg.local_rotations
     for r in rows:
@@ -279,14 +278,14 @@ def test_natural_frames_are_the_source_frames(tiny):
 
 
 def read_path_rows(s, seg):
-    return [dict(zip(synthesis.PATH_COLUMNS, r)) for r in synthesis.path_rows(s.walk, seg)]
+    return [dict(zip(pathtable.PATH_COLUMNS, r)) for r in writer.path_rows(s.walk, seg)]
 
 
 def test_walk_rows_tile_the_output_and_follow_the_graph(tiny):
     tmp, seg, gpath = tiny
     g = load_graph(gpath, seg)
     n = 1777
-    s = synthesize(g, seg, n, seed=11)
+    s = synthesize(g, seg, n, seed=11, foot_cleanup="off")
     rows = read_path_rows(s, seg)
     assert rows[0]["output_start"] == 0 and rows[-1]["output_stop"] == n
     nat = seg.natural_next()
@@ -311,8 +310,8 @@ def test_walk_rows_tile_the_output_and_follow_the_graph(tiny):
 def test_shorter_output_is_a_prefix(tiny):
     tmp, seg, gpath = tiny
     g = load_graph(gpath, seg)
-    long = synthesize(g, seg, 1500, seed=5)
-    short = synthesize(g, seg, 613, seed=5)
+    long = synthesize(g, seg, 1500, seed=5, foot_cleanup="off")
+    short = synthesize(g, seg, 613, seed=5, foot_cleanup="off")
     assert np.array_equal(long.root_translation[:613], short.root_translation)
     assert np.array_equal(long.local_rotations[:613], short.local_rotations)
 
@@ -358,7 +357,7 @@ def test_cli_same_seed_same_bytes_other_seed_other_walk(tiny, tmp_path):
     assert a1.read_bytes() == a2.read_bytes() and p1.read_bytes() == p2.read_bytes()
     assert p1.read_bytes() != p3.read_bytes() and a1.read_bytes() != a3.read_bytes()
     rows = read_path(p1)
-    assert list(rows[0]) == list(synthesis.PATH_COLUMNS)
+    assert list(rows[0]) == list(pathtable.PATH_COLUMNS)
     assert rows[-1]["output_stop"] == 1500
     skel = seg.skeleton
     m = parse_amc(a1, skel)
@@ -390,7 +389,7 @@ def test_cli_start_node_and_bvh(tiny, tmp_path):
         == 0
     )
     b = read_bvh(bvh)
-    s = synthesize(g, seg, 300, seed=0, start=start)
+    s = synthesize(g, seg, 300, seed=0, start=start, foot_cleanup="off")
     rig = seg.rig
     pos = forward_kinematics(rig, s.root_translation, s.local_rotations)[0]
     pb = b.positions()
@@ -542,7 +541,7 @@ def _seam_accel(walker, o) -> np.ndarray:
         * seg.fps**2
         * seg.meters_per_unit
     )
-    rows = synthesis.path_rows(s.walk, seg)
+    rows = writer.path_rows(s.walk, seg)
     starts = [r[5] for r in rows if r[7] == 1]
     return np.array([acc[max(a - 3, 0) : a + seg.blend + 2].max() for a in starts])
 
@@ -582,8 +581,8 @@ def test_hard_cut_is_detected_as_worse(walker, walker_outputs, metric):
 @pytest.mark.parametrize("seed", range(4))
 def test_one_minute_visits_all_three_clips(walker, seed):
     g = load_graph(walker["graphs"]["joint_angle"], walker["seg"])
-    s = synthesize(g, walker["seg"], 7200, seed=seed)
-    rows = synthesis.path_rows(s.walk, walker["seg"])
+    s = synthesize(g, walker["seg"], 7200, seed=seed, foot_cleanup="off")
+    rows = writer.path_rows(s.walk, walker["seg"])
     assert len({r[2] for r in rows}) >= MIN_CLIPS[walker["name"]]
     assert len({r[1] for r in rows}) > 100
 
@@ -623,7 +622,7 @@ def test_fast_amc_writer_reads_back_like_write_amc(tmp_path):
     skel = parse_asf(FIXTURES / "tiny.asf")
     m = tiny_walk(skel, 50, 0.3, 0.2)
     m.channels[3] = -m.channels[3]
-    write_amc(tmp_path / "fast.amc", m, decimals=synthesis.AMC_DECIMALS)
+    write_amc(tmp_path / "fast.amc", m, decimals=writer.AMC_DECIMALS)
     write_amc(tmp_path / "ref.amc", m)
     a, b = parse_amc(tmp_path / "fast.amc", skel), parse_amc(tmp_path / "ref.amc", skel)
     assert a.bone_order == b.bone_order and a.channel_bones == b.channel_bones
@@ -640,7 +639,7 @@ def test_odd_windows_overlapping_or_tiny_blends(tmp_path, tiny, length, nb):
     tmp, _, _ = tiny
     seg = write_segments(tmp_path / "s.h5", [tmp / "c0.h5", tmp / "c1.h5"], length, nb)
     g = load_graph(built_graph(tmp_path / "g.graphml", seg), seg)
-    s = synthesize(g, seg, 900, seed=1)
+    s = synthesize(g, seg, 900, seed=1, foot_cleanup="off")
     rows = read_path_rows(s, seg)
     assert sum(r["transition"] for r in rows) > 5
     assert rows[-1]["output_stop"] == 900 and np.isfinite(s.root_translation).all()
@@ -683,8 +682,121 @@ def test_cli_transition_option_is_recorded_and_streams_like_memory(tiny, tmp_pat
     assert code == 0
     assert "transition=inertialize" in out.read_text().splitlines()[1]
     g = load_graph(gpath, seg)
-    s = synthesize(g, seg, 900, seed=4, transition="inertialize")
+    s = synthesize(g, seg, 900, seed=4, transition="inertialize", foot_cleanup="off")
     mem = tmp_path / "m.amc"
     write_outputs(mem, seg, s)
     body = lambda p: p.read_text().split(":DEGREES", 1)[1]  # noqa: E731
     assert body(out) == body(mem)
+
+
+# ---- settings: one registry, one enum, parameters named as the flags ----------------------------
+
+
+def _synthesize_option(dest: str):
+    from mgpipe.cli.main import build_parser
+
+    command = build_parser().commands["synthesize"]
+    return next(a for a in command._actions if a.dest == dest)
+
+
+def test_transition_registry_is_the_cli_choices_and_the_schema_enum():
+    import yaml
+
+    from mgpipe.motion.blend import DEFAULT_TRANSITION, TRANSITIONS
+
+    schema = yaml.safe_load((REPO / "workflow/schemas/config.schema.yaml").read_text())
+    prop = schema["properties"]["synthesis"]["properties"]["transition"]
+    option = _synthesize_option("transition")
+    assert list(TRANSITIONS) == prop["enum"] == list(option.choices)
+    assert DEFAULT_TRANSITION == prop["default"] == option.default
+    for name, fn in TRANSITIONS.items():  # the help reads the registry
+        first = fn.__doc__.strip().split("\n")[0].rstrip(".").replace("``", "")
+        assert f"{name}: {first[:1].lower() + first[1:]}" in option.help
+
+
+def test_a_registered_transition_is_what_assembly_calls(tiny, monkeypatch):
+    """Adding a method is one function and one registry line: assembly looks it up by name."""
+    from mgpipe.motion import blend
+
+    tmp, seg, gpath = tiny
+    walk = plan_walk(load_graph(gpath, seg), seg, 600, seed=2)
+    calls = []
+
+    def cut(a_t, a_q, b_t, b_q, weights):
+        calls.append(weights.size)
+        return b_t.copy(), b_q.copy()
+
+    monkeypatch.setitem(blend.TRANSITIONS, "cut", cut)
+    s = assemble(seg, walk, transition="cut")
+    assert calls and set(calls) == {seg.blend} and len(calls) == int(walk.transition.sum())
+    soft = assemble(seg, walk)
+    assert not np.array_equal(s.local_rotations[s.blended], soft.local_rotations[soft.blended])
+
+
+def test_foot_cleanup_is_one_enum_with_one_default():
+    from mgpipe.synth.footskate import DEFAULT_FOOT_CLEANUP, FOOT_CLEANUP, CleanupParams
+
+    option = _synthesize_option("foot_cleanup")
+    assert list(option.choices) == list(FOOT_CLEANUP) == ["all", "seams", "off"]
+    assert option.default == DEFAULT_FOOT_CLEANUP == CleanupParams().scope == "all"
+
+
+def test_cleanup_params_are_checked_once_when_made():
+    from mgpipe.core.errors import InputError
+    from mgpipe.synth.footskate import CleanupParams, cleanup_params
+
+    assert cleanup_params("off") is None and cleanup_params("seams").scope == "seams"
+    for kw, name in (
+        ({"scope": "off"}, "scope"),
+        ({"ease_seconds": -0.1}, "ease_seconds"),
+        ({"knee_sigma": float("nan")}, "knee_sigma"),
+        ({"max_lower": -1.0}, "max_lower"),
+        ({"leash": 0.0}, "leash"),
+    ):
+        with pytest.raises(InputError) as err:
+            CleanupParams(**kw)
+        assert err.value.param == name and str(err.value).startswith(f"{name}: ")
+    with pytest.raises(InputError, match="^foot_cleanup: expected one of all, seams, off"):
+        cleanup_params("none")
+
+
+def test_library_errors_name_parameters_the_cli_shows_as_flags(tiny, tmp_path):
+    """synth's errors name its parameters; every one the command sets is an argparse dest, so
+    the command prints the flag (``n_frames`` → ``--frames``)."""
+    from mgpipe.cli.main import build_parser, option_flags
+    from mgpipe.core.errors import InputError
+    from mgpipe.synth.follow import FollowParams
+    from mgpipe.synth.synthesis import write_synthesis
+
+    tmp, seg, gpath = tiny
+    g = load_graph(gpath, seg)
+    flags = option_flags(build_parser().commands["synthesize"])
+    cases = {
+        "n_frames": lambda: write_synthesis(tmp_path / "a.amc", g, seg, 0, 0),
+        "fmt": lambda: write_synthesis(tmp_path / "a.amc", g, seg, 10, 0, fmt="xyz"),
+        "foot_cleanup": lambda: write_synthesis(tmp_path / "a.amc", g, seg, 10, 0, foot_cleanup=""),
+        "transition": lambda: write_synthesis(tmp_path / "a.amc", g, seg, 10, 0, transition="x"),
+        "start": lambda: plan_walk(g, seg, 10, 0, start=seg.n + 5),
+        "horizon": lambda: FollowParams(horizon=0).check(),
+        "commit": lambda: FollowParams(commit=5).check(),
+        "transition_cost": lambda: FollowParams(transition_cost=-1).check(),
+        "tolerance": lambda: FollowParams(tolerance=0).check(),
+    }
+    want = {
+        "n_frames": "--frames",
+        "fmt": "--format",
+        "foot_cleanup": "--foot-cleanup",
+        "transition": "--transition",
+        "start": "--start",
+        "horizon": "--horizon",
+        "commit": "--commit",
+        "transition_cost": "--transition-cost",
+        "tolerance": "--tolerance",
+    }
+    for param, call in cases.items():
+        with pytest.raises(InputError) as err:
+            call()
+        assert err.value.param == param, (param, str(err.value))
+        shown = str(err.value.as_option(flags))
+        assert shown.startswith(f"{want[param]}: expected"), shown
+    assert not list(tmp_path.iterdir())  # nothing written

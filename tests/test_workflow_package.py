@@ -89,7 +89,7 @@ def test_a_bad_value_is_named_in_one_line(over: dict, message: str) -> None:
 
 
 def test_frames_maximum_is_the_packages() -> None:
-    from mgpipe.synth import synthesis
+    from mgpipe.synth import walk as synthesis
 
     frames = SCHEMA["properties"]["synthesis"]["properties"]["frames"]
     assert frames["maximum"] == getattr(synthesis, "MAX_FRAMES", frames["maximum"])

@@ -14,8 +14,8 @@ from test_workflow_package import NAME, SCHEMA, base_config
 
 from mgpipe.core.errors import InputError
 from mgpipe.graph.segments import read_segments
+from mgpipe.io.pathtable import read_path
 from mgpipe.io.store import read_clip
-from mgpipe.synth.synthesis import read_path
 from mgpipe.workflow.config import check_config
 from mgpipe.workflow.datasets import Datasets
 

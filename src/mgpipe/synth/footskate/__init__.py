@@ -17,7 +17,11 @@ from __future__ import annotations
 
 from .params import (
     DEFAULT_FOOT_CLEANUP,
+    EASE_SECONDS,
     FOOT_CLEANUP,
+    KNEE_SIGMA,
+    LEASH_M,
+    MAX_LOWER_M,
     SCOPES,
     CleanupParams,
     cleanup_params,
@@ -29,7 +33,11 @@ from .stream import CleanChunk, StreamCleanup
 
 __all__ = [
     "DEFAULT_FOOT_CLEANUP",
+    "EASE_SECONDS",
     "FOOT_CLEANUP",
+    "KNEE_SIGMA",
+    "LEASH_M",
+    "MAX_LOWER_M",
     "SCOPES",
     "CleanChunk",
     "CleanupParams",
