@@ -25,8 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from mgpipe.evaluate.metrics import motion_metrics
-from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import write_segments
 from mgpipe.io.store import convert
 from mgpipe.motion.kinematics import forward_kinematics

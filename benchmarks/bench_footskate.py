@@ -22,8 +22,9 @@ from pathlib import Path
 
 from common import DATA, best, interleaved  # noqa: E402  (benchmarks/ is on sys.path when run)
 
-from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import read_segments, write_segments
 from mgpipe.io.acclaim import write_amc
 from mgpipe.io.store import convert

@@ -33,8 +33,11 @@ import numpy as np
 from common import DATA, best  # noqa: E402  (benchmarks/ is on sys.path when run)
 from scipy.spatial.transform import Rotation
 
-from mgpipe.graph.build import build_graph, write_graph
-from mgpipe.graph.distance import DistancePlan, compute_distances, root_tilt, write_distances
+from mgpipe.graph.build import build_graph
+from mgpipe.graph.distance import compute_distances, write_distances
+from mgpipe.graph.graph_file import write_graph
+from mgpipe.graph.metrics.joint_angle import root_tilt
+from mgpipe.graph.plan import DistancePlan
 from mgpipe.graph.segments import Segments, write_segments
 from mgpipe.io.store import convert
 from mgpipe.motion.kinematics import Rig
@@ -66,8 +69,8 @@ def per_pair_numpy(seg: Segments, pairs: list[tuple[int, int]]) -> float:
     """Seconds per pair of a loop over pairs that vectorises each pair (frames × bones) with the
     same prepared features as the real code: the fair 'no matrix products' baseline."""
     plan = DistancePlan(seg, "joint_angle", {})
-    left = plan.left.transpose(1, 0, 2)  # (N, K, 4)
-    right = plan.right.transpose(1, 0, 2)
+    left = plan.kernel.left.transpose(1, 0, 2)  # (N, K, 4)
+    right = plan.kernel.right.transpose(1, 0, 2)
     t = time.perf_counter()
     for i, j in pairs:
         np.arccos(np.minimum(np.abs(np.einsum("kc,kc->k", left[i], right[j])), 1.0)).sum()
@@ -272,7 +275,8 @@ def iterparse_edges(path: Path) -> int:
 
 def synthetic_graph(tmp: Path, n: int = 3000, degree: int = 100) -> tuple[Path, Segments]:
     """A random graph of ~n·degree edges written by write_graph (the read benchmark's mid case)."""
-    from mgpipe.graph.build import Edges, GraphResult
+    from mgpipe.graph.build import GraphResult
+    from mgpipe.graph.weights import Edges
 
     seg = synthetic_segments(n, length=4, blend=2)
     rng = np.random.default_rng(0)

@@ -26,8 +26,10 @@ import numpy as np
 from common import DATA  # noqa: E402  (benchmarks/ is on sys.path when run)
 
 from mgpipe.evaluate.metrics import evaluate
-from mgpipe.graph.build import build_graph, write_graph
-from mgpipe.graph.distance import open_distances, write_distances
+from mgpipe.graph.build import build_graph
+from mgpipe.graph.distance import write_distances
+from mgpipe.graph.distances_file import open_distances
+from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import read_segments, write_segments
 from mgpipe.io.acclaim import parse_asf
 from mgpipe.io.store import convert

@@ -51,7 +51,7 @@ def child(args: list[str]) -> None:
     mode, seg_path, metric, out, rows, keep = args
     t = time.perf_counter()
     if mode == "graph":
-        from mgpipe.graph.distance import open_distances
+        from mgpipe.graph.distances_file import open_distances
 
         seg = read_segments(seg_path, frames=False)
         with open_distances(out) as df:
@@ -126,9 +126,10 @@ def table(db: Path, sizes: list[int], dense_rows: int, keep: float) -> None:
 
 def bounds(seg_path: Path, rows: int = 300) -> None:
     """Candidates per true pair of each lower bound, on ``rows`` evenly spaced rows."""
-    from mgpipe.graph.distance import DistancePlan, sample_rows
+    from mgpipe.graph.distances_file import sample_rows
+    from mgpipe.graph.plan import DistancePlan
     from mgpipe.graph.segments import read_segments
-    from mgpipe.graph.sparse import bone_features, pivot_features
+    from mgpipe.graph.sparse import pivot_features
 
     seg = read_segments(seg_path)
     n = seg.n
@@ -149,31 +150,33 @@ def bounds(seg_path: Path, rows: int = 300) -> None:
             lbs[f"pivots m={m}, Chebyshev"] = diff.max(axis=2)
             lbs[f"pivots m={m}, Euclidean/√m"] = np.sqrt((diff**2).sum(axis=2) / m)
         if metric == "joint_angle":
-            be, bs = bone_features(plan, piv[:8])
+            be, bs = plan.kernel.pivot_shares(piv[:8])
             acc = np.zeros((sel.size, n, be.shape[2]))
             for k in range(be.shape[0]):
                 np.maximum(acc, np.abs(be[k][sel][:, None, :] - bs[k][None]), out=acc)
             lbs["per-bone pivots (8), Σ_b max_k"] = acc.sum(axis=2)
             from scipy.spatial.transform import Rotation
 
-            kw = plan.k_weight * plan.scale * (180 / np.pi) / np.sqrt(2)
+            ja = plan.kernel
+            kw = ja.k_weight * ja.scale * (180 / np.pi) / np.sqrt(2)
 
             def feat(q, kw=kw):  # (K, N, 4) → (N, 9K) weighted rotation matrices
                 m = Rotation.from_quat(q.reshape(-1, 4)).as_matrix().reshape(q.shape[0], n, 9)
                 return (m * kw[:, None, None]).transpose(1, 0, 2).reshape(n, -1)
 
-            fe, fs = feat(plan.left), feat(plan.right)
+            fe, fs = feat(ja.left), feat(ja.right)
             g = fe[sel] @ fs.T
             sq = (fe[sel] ** 2).sum(1)[:, None] + (fs**2).sum(1)[None] - 2 * g
             lbs["direct: rotation matrices, Euclidean"] = np.sqrt(np.maximum(sq, 0))
         else:
-            p = plan.left_y.shape[1]
+            pc = plan.kernel
+            p = pc.left_y.shape[1]
 
             def feat(xz, y, p=p):
                 return np.concatenate([y, np.hypot(xz[:, :p], xz[:, p:])], axis=1)
 
-            fe = feat(plan.left_xz, plan.left_y)
-            fs = feat(plan.right_c, plan.right_y)
+            fe = feat(pc.left_xz, pc.left_y)
+            fs = feat(pc.right_c, pc.right_y)
             sq = (fe[sel] ** 2).sum(1)[:, None] + (fs**2).sum(1)[None] - 2 * fe[sel] @ fs.T
             lbs["direct: (√w·y, √w·r), Euclidean"] = np.sqrt(np.maximum(sq, 0))
         for q in (0.003, 0.01):

@@ -18,8 +18,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import read_segments, write_segments
 from mgpipe.io.acclaim import write_amc
 from mgpipe.io.bvh import write_bvh

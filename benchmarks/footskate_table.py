@@ -35,8 +35,10 @@ from pathlib import Path
 import numpy as np
 
 from mgpipe.evaluate.metrics import evaluate, path_contacts
-from mgpipe.graph.build import build_graph, write_graph
-from mgpipe.graph.distance import open_distances, write_distances
+from mgpipe.graph.build import build_graph
+from mgpipe.graph.distance import write_distances
+from mgpipe.graph.distances_file import open_distances
+from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import read_segments, write_segments
 from mgpipe.io.acclaim import parse_amc, parse_asf
 from mgpipe.io.store import convert

@@ -13,7 +13,11 @@ from scipy.spatial.transform import Rotation
 
 from mgpipe.cli.main import main
 from mgpipe.core.errors import InputError
-from mgpipe.graph.distance import compute_distances, open_distances, parse_weights, root_tilt
+from mgpipe.graph.distance import compute_distances, parse_weights
+from mgpipe.graph.distances_file import open_distances
+from mgpipe.graph.metrics import DEFAULT_METRIC, METRICS
+from mgpipe.graph.metrics.joint_angle import root_tilt
+from mgpipe.graph.metrics.pointcloud import PointCloud
 from mgpipe.graph.segments import read_segments, write_segments
 from mgpipe.io.acclaim import parse_amc, parse_asf
 from mgpipe.io.store import convert, write_clip
@@ -286,14 +290,63 @@ def test_parse_weights():
 
 def test_bad_weights_and_metric(tmp_path):
     seg = segments_of(tmp_path, [smooth_channels(60, 9)], 20, 5)
-    with pytest.raises(InputError, match="bones of the skeleton"):
+    # library errors name the parameter (the CLI shows it as the flag: test_bad_inputs.py)
+    with pytest.raises(InputError, match="^weights: .*bones of the skeleton"):
         compute_distances(seg, "joint_angle", {"nosuchbone": 1})
-    with pytest.raises(InputError, match="only on bones with dofs"):
+    with pytest.raises(InputError, match="^weights: .*only on bones with dofs"):
         compute_distances(seg, "joint_angle", {"hip": 1})
-    with pytest.raises(InputError, match="positive sum"):
+    with pytest.raises(InputError, match="^weights: .*positive sum"):
         compute_distances(seg, "joint_angle", {"root": 0, "thigh": 0, "shin": 0})
-    with pytest.raises(InputError, match="--metric"):
+    with pytest.raises(InputError, match="^weights: .*joints of the skeleton"):
+        compute_distances(seg, "pointcloud", {"nosuchjoint": 1})
+    with pytest.raises(InputError, match="^metric: expected --metric one of joint_angle, "):
         compute_distances(seg, "euler")
+    with pytest.raises(InputError, match="^weights: "):
+        parse_weights("thigh=x")
+
+
+def test_schema_metric_enum_is_the_registry():
+    """The workflow's config offers exactly the registered metrics (a new metric module and its
+    registry line need this enum line too: YAML cannot read the registry)."""
+    import yaml
+
+    schema = Path(__file__).resolve().parents[1] / "workflow" / "schemas" / "config.schema.yaml"
+    metric = yaml.safe_load(schema.read_text())["properties"]["distance"]["properties"]["metric"]
+    assert metric["enum"] == list(METRICS)
+    assert metric["default"] == DEFAULT_METRIC
+
+
+class DoubledCloud(PointCloud):
+    """A metric that exists only here: twice the point cloud (√(2d) is still a metric)."""
+
+    name = "doubled_cloud"
+    units = "2 m^2 per joint per frame"
+    summary = "twice pointcloud"
+
+    def cross(self, rows, cols, left="end"):
+        return 2.0 * super().cross(rows, cols, left)[0], None
+
+    def pairs(self, i, j):
+        return 2.0 * super().pairs(i, j)
+
+
+def test_a_registered_metric_needs_nothing_else(tmp_path, monkeypatch, capsys):
+    """The dense and sparse stages and the CLI ask the registry, never a metric's name."""
+    seg = segments_of(tmp_path, [smooth_channels(200, 31), smooth_channels(160, 32)], 10, 4)
+    monkeypatch.setitem(METRICS, DoubledCloud.name, DoubledCloud)
+    cloud = compute_distances(seg, "pointcloud").distances
+    res = compute_distances(seg, DoubledCloud.name)
+    np.testing.assert_allclose(res.distances, 2.0 * cloud, rtol=1e-12, atol=1e-15)
+    assert res.raw is None and res.units == DoubledCloud.units
+    out = tmp_path / "d.h5"
+    args = ["distances", str(seg.path), "-o", str(out), "--metric", DoubledCloud.name]
+    assert main([*args, "--method", "sparse", "--keep-quantile", "0.05"]) == 0
+    assert f"({DoubledCloud.units})" in capsys.readouterr().out
+    with open_distances(out) as df:
+        assert (df.metric, df.layout) == (DoubledCloud.name, "csr")
+        sp = df.distances
+        want = np.argwhere(res.distances <= sp.radius)
+        np.testing.assert_array_equal(np.stack([sp.rows(), sp.indices], axis=1), want)
 
 
 def test_non_finite_rotations_are_reported(tmp_path, capsys):

@@ -12,8 +12,9 @@ from conftest import WALK
 from mgpipe.cli.main import main
 from mgpipe.core.errors import InputError
 from mgpipe.evaluate.metrics import evaluate
-from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import write_segments
 from mgpipe.io.store import convert
 from mgpipe.motion.blend import root_facing, root_global

@@ -8,8 +8,9 @@ import pytest
 from conftest import FIXTURES, dataset_file, dataset_files
 
 from mgpipe.evaluate.metrics import evaluate
-from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import write_segments
 from mgpipe.io.acclaim import parse_amc, parse_asf
 from mgpipe.motion.contacts import (

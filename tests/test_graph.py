@@ -15,17 +15,12 @@ from test_distance import segments_of, smooth_channels
 
 from mgpipe.cli.main import main
 from mgpipe.core.errors import InputError
-from mgpipe.graph.build import (
-    AUTO_DEGREE,
-    AUTO_QUANTILE,
-    ZERO_FLOOR,
-    auto_threshold,
-    build_graph,
-    candidate_edges,
-    report_weights,
-)
+from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import write_distances
+from mgpipe.graph.edges import candidate_edges
 from mgpipe.graph.segments import write_segments
+from mgpipe.graph.threshold import AUTO_DEGREE, AUTO_QUANTILE, auto_threshold
+from mgpipe.graph.weights import ZERO_FLOOR, report_weights
 from mgpipe.io.graphml import read_graph
 
 # Clip A = segments 0, 1, 2; clip B = segments 3, 4.
@@ -263,12 +258,18 @@ def test_errors():
         build_graph(bad, natural_next=NEXT, threshold=T)
     with pytest.raises(InputError, match="5×5"):
         build_graph(np.zeros((4, 4)), natural_next=NEXT, threshold=T)
-    with pytest.raises(InputError, match="cycle"):
+    # parameters are named as the library's (the CLI shows them as flags: test_cli_auto_options)
+    with pytest.raises(InputError, match="^threshold: expected a graph with a cycle"):
         build_graph(np.full((3, 3), 9.0), natural_next=np.array([1, 2, -1]), threshold=1.0)
-    with pytest.raises(InputError, match="threshold"):
+    with pytest.raises(InputError, match="^threshold: expected --threshold ≥ 0"):
         build_graph(HAND, natural_next=NEXT, threshold=-1.0)
-    with pytest.raises(InputError, match="successor"):
+    with pytest.raises(InputError, match="^threshold: expected --threshold a number or 'auto'"):
+        build_graph(HAND, natural_next=NEXT, threshold="high")
+    with pytest.raises(InputError, match="^successor_factor: "):
         build_graph(HAND, natural_next=NEXT, threshold=T, successor_factor=0)
+    for name, value in (("auto_quantile", 0.0), ("auto_coverage", 1.5), ("auto_degree", np.nan)):
+        with pytest.raises(InputError, match=f"^{name}: expected .*, found {value}$"):
+            build_graph(HAND, natural_next=NEXT, **{name: value})
 
 
 def test_seed_weights_zero_distance_is_finite():
@@ -343,6 +344,17 @@ def test_cli_options(tiny_files, tmp_path):
     assert s["local_minima"] is True and s["successor_factor"] == 3.0
 
 
+@pytest.mark.parametrize(
+    "flag, value", [("--auto-degree", "nan"), ("--auto-degree", "-1"), ("--auto-quantile", "0")]
+)
+def test_cli_auto_options_name_their_flag(tiny_files, tmp_path, capsys, flag, value):
+    tmp, seg = tiny_files
+    out = tmp_path / "g.graphml"
+    assert main(["graph", str(tmp / "d.h5"), str(seg.path), "-o", str(out), flag, value]) == 2
+    assert capsys.readouterr().err.startswith(f"ERROR {flag}: expected ")
+    assert not out.exists()
+
+
 def test_cli_fingerprint_mismatch(tiny_files, tmp_path, capsys):
     tmp, seg = tiny_files
     other = segments_of(tmp_path, [smooth_channels(120, 23)], 20, 5, name="other")
@@ -400,8 +412,8 @@ def test_real_graph_at_defaults(dataset, converted, tmp_path):
 
 def test_graphml_reads_back_like_networkx_writes_it(tiny_files, tmp_path):
     tmp, seg = tiny_files
-    from mgpipe.graph.build import to_networkx, write_graph
-    from mgpipe.graph.distance import open_distances
+    from mgpipe.graph.distances_file import open_distances
+    from mgpipe.graph.graph_file import to_networkx, write_graph
 
     with open_distances(tmp / "d.h5") as df:
         r = build_graph(df.distances[()], seg, threshold="auto")
@@ -417,7 +429,7 @@ def test_graphml_reads_back_like_networkx_writes_it(tiny_files, tmp_path):
 @settings(max_examples=100, deadline=None)
 @given(st.integers(1, 25), st.lists(st.tuples(st.integers(0, 24), st.integers(0, 24)), max_size=80))
 def test_largest_scc_matches_networkx(n, pairs):
-    from mgpipe.graph.build import largest_scc
+    from mgpipe.graph.weights import largest_scc
 
     pairs = [(a % n, b % n) for a, b in pairs]
     src = np.array([p[0] for p in pairs], dtype=np.int64)

@@ -12,8 +12,9 @@ import pytest
 from test_distance import segments_of, smooth_channels
 
 from mgpipe.core.errors import InputError
-from mgpipe.graph.build import build_graph, to_networkx, write_graph
+from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.graph_file import to_networkx, write_graph
 from mgpipe.io import graphml
 from mgpipe.io.graphml import from_networkx, read_graph, read_graph_arrays
 from mgpipe.synth.synthesis import check_graph, load_graph

@@ -11,8 +11,9 @@ from scipy.spatial.transform import Rotation
 
 from mgpipe.core.errors import InputError
 from mgpipe.evaluate.metrics import evaluate, turns
-from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import write_segments
 from mgpipe.io.acclaim import parse_amc, parse_asf
 from mgpipe.io.store import convert, read_clip

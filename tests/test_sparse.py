@@ -13,12 +13,15 @@ from test_distance import segments_of, smooth_channels
 from mgpipe.cli.main import main
 from mgpipe.core.errors import InputError
 from mgpipe.graph.build import build_graph
-from mgpipe.graph.distance import compute_distances, open_distances, write_distances
+from mgpipe.graph.distance import compute_distances, write_distances
+from mgpipe.graph.distances_file import open_distances
+from mgpipe.graph.merge import merge_distances
+from mgpipe.graph.metrics import METRICS as REGISTRY
 from mgpipe.graph.segments import write_segments
-from mgpipe.graph.sparse import choose_method, merge_distances, sample_quantile, write_sparse
+from mgpipe.graph.sparse import choose_method, sample_quantile, write_sparse
 from mgpipe.io.graphml import read_graph
 
-METRICS = ("joint_angle", "pointcloud")
+METRICS = tuple(REGISTRY)  # every registered metric must give the dense stage's pairs
 
 
 def same_graph(a, b) -> None:

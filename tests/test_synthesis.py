@@ -15,8 +15,9 @@ import mgpipe.synth.synthesis as synthesis
 from mgpipe.cli.main import main
 from mgpipe.core.skeleton import Motion
 from mgpipe.evaluate.metrics import evaluate, motion_metrics
-from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import Segments, write_segments
 from mgpipe.io.acclaim import parse_amc, parse_asf, parse_asf_text
 from mgpipe.io.bvh import read_bvh

@@ -40,7 +40,7 @@ class InputError(ValueError):
         self.found = found
         # "<input>" only for library callers that re-raise naming the file (e.g. the graph
         # command for a matrix handed to build_graph); the CLI never prints it.
-        where = self.file if self.file is not None else (option or "<input>")
+        where = self.file if self.file is not None else (self.option or "<input>")
         if self.line is not None:
             where = f"{where}:{self.line}"
         msg = expected if found is None else f"{expected}, {found}"

@@ -128,16 +128,16 @@ def build_segments(
 ) -> tuple[list[Clip], list[list[tuple[int, int]]]]:
     """Read clips, check they share a skeleton, cut them; clips shorter than Nb+1 are skipped."""
     if not clip_paths:
-        raise InputError.of_option("clips", "expected at least one clip HDF5 file", "found none")
-    if length < 1 or blend < 1:
-        raise InputError.of_option(
-            "--length",
-            "expected --length ≥ 1 and --blend ≥ 1",
-            f"found length {length}, blend {blend}",
+        raise InputError.of_param(
+            "clip_paths", "expected at least one clip HDF5 file", "found none"
         )
+    if length < 1:
+        raise InputError.of_param("length", "expected --length ≥ 1", f"found {length}")
+    if blend < 1:
+        raise InputError.of_param("blend", "expected --blend ≥ 1", f"found {blend}")
     if blend > length:
-        raise InputError.of_option(
-            "--blend", "expected --blend (Nb) ≤ --length (L)", f"found Nb={blend} > L={length}"
+        raise InputError.of_param(
+            "blend", "expected --blend (Nb) ≤ --length (L)", f"found Nb={blend} > L={length}"
         )
     clips: list[Clip] = []
     cuts: list[list[tuple[int, int]]] = []

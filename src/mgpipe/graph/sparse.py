@@ -1,25 +1,26 @@
-"""Sparse distances: every transition under a radius, found without the N×N matrix.
+"""The sparse distances stage: every transition under a radius, found without the N×N matrix.
 
-Both metrics are (pseudo)metrics on blend windows — ``joint_angle`` is a weighted sum of SO(3)
-geodesic angles (an ℓ1 product of metrics), the square root of ``pointcloud`` is the distance
-between orbits under rotations about Y and ground shifts — so the triangle inequality bounds every
-entry from below with pivot windows p_1…p_m (start windows of segments, chosen farthest-first):
+Every metric is a (pseudo)metric on blend windows, possibly after a transform
+(``Metric.triangle``: ``joint_angle`` is a weighted sum of SO(3) geodesic angles, an ℓ1 product
+of metrics; the square root of ``pointcloud`` is the distance between orbits under rotations about
+Y and ground shifts), so the triangle inequality bounds every entry from below with pivot windows
+p_1…p_m (start windows of segments, chosen farthest-first):
 
     max_k |δ(end_i, p_k) − δ(start_j, p_k)| ≤ δ(end_i, start_j)
 
 (δ = d for joint_angle, √d for pointcloud). Each end window and each start window becomes the
-m-vector of its pivot distances;
-a k-d tree over the start vectors answers, for each end vector, which start windows lie within
-the radius in Chebyshev distance: a superset of the transitions under the radius. joint_angle
-candidates must also pass a per-bone bound (each bone's share of the sum is a metric too, so the
-bounds of the shares add up). End windows are grouped by the tree order of their own vectors, and
-each group is computed by the dense kernel (``DistancePlan.cross``) on the union of its remaining
-candidates: stored entries are the dense matrix's (equal to ~1e-12; BLAS rounds per shape).
+m-vector of its pivot distances; a k-d tree over the start vectors answers, for each end vector,
+which start windows lie within the radius in Chebyshev distance: a superset of the transitions
+under the radius. Where the metric is a sum of shares that are metrics too
+(``Metric.pivot_shares``: joint_angle's bones), candidates must also pass the bound of the shares,
+which add up. End windows are grouped by the tree order of their own vectors, and each group is
+computed by the dense kernel (``DistancePlan.cross``) on the union of its remaining candidates:
+stored entries are the dense matrix's (equal to ~1e-12; BLAS rounds per shape).
 
-Stored (docs/formats.md, "Distances, sparse layout"): CSR of every entry ``d_ij ≤ radius``
-(diagonal included), the natural-successor distances ``d_{i,i+1}``, and the rows of the auto
-threshold's quantile sample in full — what ``mgpipe graph`` needs to give the dense stage's graph
-for any threshold up to the radius, auto and ``--local-minima`` included.
+Stored (``mgpipe.graph.sparse_layout``; docs/formats.md, "Distances, sparse layout"): CSR of every
+entry ``d_ij ≤ radius`` (diagonal included), the natural-successor distances ``d_{i,i+1}``, and the
+rows of the auto threshold's quantile sample in full — what ``mgpipe graph`` needs to give the
+dense stage's graph for any threshold up to the radius, auto and ``--local-minima`` included.
 """
 
 from __future__ import annotations
@@ -27,7 +28,6 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from typing import Any
 
 import h5py
@@ -36,24 +36,16 @@ from scipy.spatial import cKDTree
 
 from ..core.errors import InputError
 from ..io.atomic import atomic_path
-from ..io.store import H5Input, open_h5, write_dataset
-from .distance import (
-    DISTANCES_FORMAT,
-    DistancePlan,
-    check_distances,
-    chunk_rows,
-    ordered_blocks,
-    progress_bar,
-    sample_rows,
-    shard_label,
-    shard_slice,
-    write_header,
-)
+from .blocks import ordered_blocks, progress_bar, shard_label, shard_slice
+from .distances_file import check_distances, sample_rows, write_header
+from .metrics import DEFAULT_METRIC
+from .plan import DistancePlan
 from .segments import Segments
+from .sparse_layout import write_arrays, write_vector
 
 KEEP_QUANTILE = 0.01  # default radius: this quantile of the sampled distances (see docs)
 PIVOTS = 16  # pivot windows of the k-d tree (measured in benchmarks/bench_sparse.py)
-BONE_PIVOTS = 8  # of those, the pivots of the per-bone bound (joint_angle)
+SHARE_PIVOTS = 8  # of those, the pivots of the shares' bound (joint_angle: bones)
 AUTO_SPARSE_N = 10_000  # --method auto: sparse from this many segments (docs/formats.md)
 _EXACT_ROWS = 8  # rows per exact block: a small union of candidates (measured)
 _GROUP_ROWS = 64  # end windows per exact block (grouped by the k-d tree's order)
@@ -63,56 +55,15 @@ _GROUP_ROWS = 64  # end windows per exact block (grouped by the k-d tree's order
 _SLACK = 1e-6
 
 
-@dataclass
-class SparseDistances:
-    """Every entry ``d_ij ≤ radius`` of the N×N matrix (CSR), plus what the graph needs beyond
-    them: ``natural[i] = d_{i,i+1}`` and the full rows ``sample_rows`` of the quantile sample."""
-
-    n: int
-    indptr: np.ndarray  # (N+1,) int64
-    indices: np.ndarray  # (nnz,) int32, ascending within each row
-    data: np.ndarray  # (nnz,) float64
-    radius: float
-    natural: np.ndarray  # (N,) float64, NaN for a clip's last segment
-    sample_rows: np.ndarray  # (S,) int64
-    sample: np.ndarray  # (S, N) float64
-    path: str = ""
-    attrs: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        return (self.n, self.n)
-
-    @property
-    def nnz(self) -> int:
-        return int(self.data.size)
-
-    def rows(self) -> np.ndarray:
-        """(nnz,) row index of every stored entry."""
-        return np.repeat(np.arange(self.n, dtype=np.int64), np.diff(self.indptr))
-
-    def to_dense(self, fill: float = np.inf) -> np.ndarray:
-        """(N, N) with ``fill`` where nothing is stored (tests and small figures only)."""
-        out = np.full((self.n, self.n), fill)
-        out[self.rows(), self.indices] = self.data
-        return out
-
-
 def choose_method(method: str, n: int) -> str:
     """``auto`` → dense below AUTO_SPARSE_N segments, sparse from there."""
     if method == "auto":
         return "sparse" if n >= AUTO_SPARSE_N else "dense"
     if method not in ("dense", "sparse"):
-        raise InputError(None, None, "expected --method auto, dense or sparse", f"found {method!r}")
+        raise InputError.of_param(
+            "method", "expected --method auto, dense or sparse", f"found {method!r}"
+        )
     return method
-
-
-# ---- the stage ---------------------------------------------------------------------------------
-
-
-def _transform(metric: str, d: np.ndarray) -> np.ndarray:
-    """Distances → the metric the triangle inequality holds for (√ for the point cloud)."""
-    return np.sqrt(d) if metric == "pointcloud" else d
 
 
 def pivot_features(plan: DistancePlan, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -125,14 +76,14 @@ def pivot_features(plan: DistancePlan, m: int) -> tuple[np.ndarray, np.ndarray, 
     start = np.empty((n, m))
     piv = np.empty(m, dtype=np.int64)
     every = slice(0, n)
-    nearest = _transform(plan.metric, plan.cross(every, [0], left="start")[0][:, 0])
+    nearest = plan.kernel.triangle(plan.cross(every, [0], left="start")[0][:, 0])
     for k in range(m):
         p = int(np.argmax(nearest))
         piv[k] = p
-        col = _transform(plan.metric, plan.cross(every, [p], left="start")[0][:, 0])
+        col = plan.kernel.triangle(plan.cross(every, [p], left="start")[0][:, 0])
         start[:, k] = col
         np.minimum(nearest, col, out=nearest)
-    end = _transform(plan.metric, plan.cross(every, piv)[0])
+    end = plan.kernel.triangle(plan.cross(every, piv)[0])
     for f in (start, end):
         check_distances(f, 0, plan.path)
     return piv, end, start
@@ -179,22 +130,10 @@ def sample_quantile(sample: np.ndarray, rows: np.ndarray, q: float) -> float:
     return float(np.quantile(vals, q)) if vals.size else 0.0
 
 
-def bone_features(plan: DistancePlan, pivots: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """joint_angle: (m, N, B) per-bone distances of end and of start windows to the pivots.
-
-    d = Σ_b d_b and every d_b is a metric, so Σ_b max_k |d_b(end_i, p_k) − d_b(start_j, p_k)|
-    is a lower bound much tighter than the whole-window one (measured in
-    benchmarks/bench_sparse.py); it is checked on the tree's candidates before the exact sum."""
-    if plan.metric != "joint_angle":
-        return None
-    end = np.stack([plan.group_distances(int(p)) for p in pivots])
-    start = np.stack([plan.group_distances(int(p), left="start") for p in pivots])
-    return end, start
-
-
-def bone_bound(bones: tuple[np.ndarray, np.ndarray], i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """(P,) Σ_b max_k |d_b(end_i, p_k) − d_b(start_j, p_k)| for pairs (i, j)."""
-    end, start = bones
+def share_bound(shares: tuple[np.ndarray, np.ndarray], i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """(P,) Σ_g max_k |d_g(end_i, p_k) − d_g(start_j, p_k)| for pairs (i, j), over the shares g
+    of ``Metric.pivot_shares`` (each a metric, so each term bounds its share from below)."""
+    end, start = shares
     out = np.empty(i.size)
     step = 16384
     for a in range(0, i.size, step):
@@ -242,7 +181,7 @@ def search(
     features: tuple[np.ndarray, np.ndarray],
     shard: tuple[int, int] | None = None,
     progress: bool | None = None,
-    bones: tuple[np.ndarray, np.ndarray] | None = None,
+    shares: tuple[np.ndarray, np.ndarray] | None = None,
     threads: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, int]]:
     """Every (i, j, d_ij) with d_ij ≤ radius for the rows of ``shard``, sorted by (i, j), and
@@ -251,10 +190,11 @@ def search(
     The k-d tree (scipy ``cKDTree``, Chebyshev norm) holds the start windows' pivot vectors; end
     windows are queried in groups of nearby vectors (the order of a k-d tree over all end
     vectors; a shard takes a run of the groups, so every group is the same in a shard as in a
-    single run); joint_angle candidates must also pass the per-bone bound. Each group is then
+    single run); candidates must also pass the shares' bound where the metric has one
+    (``share_bound``: joint_angle's bones). Each group is then
     computed by the dense kernel on the union of its remaining candidates."""
     end, start = features
-    r_feat = float(_transform(plan.metric, np.array(radius)))
+    r_feat = float(plan.kernel.triangle(np.array(radius)))
     r_query = r_feat + _SLACK * (1.0 + r_feat)
     tree = cKDTree(start, leafsize=32, balanced_tree=False)
     n = plan.n
@@ -274,8 +214,8 @@ def search(
         cols = np.concatenate([np.asarray(h, dtype=np.int64) for h in hits])
         ri = np.repeat(rows, counts)
         n_pass = n_cand
-        if bones is not None:
-            keep = bone_bound(bones, ri, cols) <= radius + _SLACK * (1.0 + radius)
+        if shares is not None:
+            keep = share_bound(shares, ri, cols) <= radius + _SLACK * (1.0 + radius)
             ri, cols = ri[keep], cols[keep]
             n_pass = int(keep.sum())
         return _exact(plan, radius, rows, ri, cols), n_cand, n_pass
@@ -301,7 +241,7 @@ def search(
 def write_sparse(
     path: str | os.PathLike,
     seg: Segments,
-    metric: str = "joint_angle",
+    metric: str = DEFAULT_METRIC,
     weights: Mapping[str, float] | None = None,
     *,
     keep_quantile: float = KEEP_QUANTILE,
@@ -316,11 +256,15 @@ def write_sparse(
     COO rows, joined by ``merge_distances``). Returns figures (counts and seconds per phase)."""
     weights = dict(weights or {})
     if not (0 < keep_quantile <= 1):
-        raise InputError(None, None, "expected 0 < --keep-quantile ≤ 1", f"found {keep_quantile}")
+        raise InputError.of_param(
+            "keep_quantile", "expected 0 < --keep-quantile ≤ 1", f"found {keep_quantile}"
+        )
     if keep_radius is not None and not (np.isfinite(keep_radius) and keep_radius >= 0):
-        raise InputError(None, None, "expected --keep-radius ≥ 0", f"found {keep_radius}")
+        raise InputError.of_param(
+            "keep_radius", "expected --keep-radius ≥ 0", f"found {keep_radius}"
+        )
     if pivots < 1:
-        raise InputError(None, None, "expected --pivots ≥ 1", f"found {pivots}")
+        raise InputError.of_param("pivots", "expected --pivots ≥ 1", f"found {pivots}")
     t0 = time.perf_counter()
     plan = DistancePlan(seg, metric, weights)
     n = plan.n
@@ -332,10 +276,10 @@ def write_sparse(
     times["sample"] = time.perf_counter() - t0
     t = time.perf_counter()
     piv, end, start = pivot_features(plan, pivots)
-    bones = bone_features(plan, piv[:BONE_PIVOTS])
+    shares = plan.kernel.pivot_shares(piv[:SHARE_PIVOTS])
     times["pivots"] = time.perf_counter() - t
     t = time.perf_counter()
-    i, j, d, counts = search(plan, radius, (end, start), shard, progress, bones, threads)
+    i, j, d, counts = search(plan, radius, (end, start), shard, progress, shares, threads)
     times["search"] = time.perf_counter() - t
     t = time.perf_counter()
     natural = natural_distances(plan, seg.natural_next())
@@ -357,7 +301,7 @@ def write_sparse(
             else:
                 ptr = np.zeros(n + 1, dtype=np.int64)
                 np.cumsum(np.bincount(i, minlength=n), out=ptr[1:])
-            _write_arrays(h5, ptr, j, d, natural, srows, sample)
+            write_arrays(h5, ptr, j, d, natural, srows, sample)
     times["total"] = time.perf_counter() - t0
     return {
         "segments": n,
@@ -370,177 +314,3 @@ def write_sparse(
         **counts,
         "seconds": times,
     }
-
-
-_CHUNK = 1 << 18  # entries per stored chunk of the CSR arrays (1–2 MB)
-
-
-def write_vector(h5: h5py.Group, name: str, data: np.ndarray) -> None:
-    """A 1-D array as mgpipe stores it (fletcher32), in chunks of at most ``_CHUNK`` entries."""
-    write_dataset(h5, name, data, chunks=(max(1, min(data.size, _CHUNK)),))
-
-
-def _write_arrays(h5, indptr, indices, data, natural, srows, sample) -> None:
-    if indptr is not None:
-        write_vector(h5, "indptr", indptr.astype(np.int64))
-    write_vector(h5, "indices", indices.astype(np.int32))
-    write_vector(h5, "data", data.astype(np.float64))
-    write_vector(h5, "natural", natural.astype(np.float64))
-    write_vector(h5, "sample_rows", srows.astype(np.int64))
-    rows = max(1, min(sample.shape[0], max(1, _CHUNK // max(sample.shape[1], 1))))
-    write_dataset(h5, "sample", sample.astype(np.float64), chunks=(rows, max(sample.shape[1], 1)))
-
-
-# ---- reading and merging -----------------------------------------------------------------------
-
-
-def read_sparse(h5: H5Input, path: str | os.PathLike) -> SparseDistances:
-    """A complete csr-layout file (checked) in memory."""
-    a = h5.attrs
-    need = ("indptr", "indices", "data", "natural", "sample_rows", "sample")
-    missing = [k for k in need if k not in h5]
-    if missing:
-        raise h5.missing(f"datasets {', '.join(missing)}")
-    n = int(a["segments"])
-    indptr, indices, data = h5["indptr"][()], h5["indices"][()], h5["data"][()]
-    natural, srows, sample = h5["natural"][()], h5["sample_rows"][()], h5["sample"][()]
-    ok = (
-        indptr.shape == (n + 1,)
-        and indptr[0] == 0
-        and indptr[-1] == indices.size == data.size
-        and np.all(np.diff(indptr) >= 0)
-        and (indices.size == 0 or (indices.min() >= 0 and indices.max() < n))
-        and natural.shape == (n,)
-        and sample.shape == (srows.size, n)
-    )
-    if not ok:
-        raise InputError(
-            path,
-            None,
-            f"expected CSR arrays for {n} segments (indptr N+1, indices/data of equal length)",
-            f"found indptr {indptr.shape}, indices {indices.shape}, data {data.shape}",
-        )
-    return SparseDistances(
-        n=n,
-        indptr=indptr,
-        indices=indices,
-        data=data,
-        radius=float(a["radius"]),
-        natural=natural,
-        sample_rows=srows,
-        sample=sample,
-        path=str(path),
-        attrs={k: a[k] for k in a},
-    )
-
-
-_SAME = ("format", "layout", "metric", "units", "blend", "length", "segments")
-_SAME += ("segments_fingerprint", "weights")
-
-
-def merge_distances(parts: list[str | os.PathLike], out: str | os.PathLike) -> dict[str, Any]:
-    """Join the S shards of one run (``--shard K/S``, any order) into the file a single run
-    writes (same attributes and arrays)."""
-    if not parts:
-        raise InputError(None, None, "expected at least one shard", "found none")
-    files: list[h5py.File] = []
-    try:
-        for p in parts:
-            files.append(open_h5(p, DISTANCES_FORMAT, "distances", "mgpipe distances"))
-        first = files[0].attrs
-        same = _SAME + (
-            ("radius", "keep_quantile", "keep_radius", "pivots") if "radius" in first else ()
-        )
-        for p, f in zip(parts, files):
-            for k in same + ("shards",):
-                if k not in f.attrs or str(f.attrs[k]) != str(first[k]):
-                    raise InputError(
-                        p,
-                        None,
-                        f"expected @{k} = {first.get(k)!r} like {parts[0]} (shards of one run)",
-                        f"found {f.attrs.get(k)!r}",
-                    )
-        s = int(first["shards"])
-        got = sorted(int(f.attrs["shard"]) for f in files)
-        if got != list(range(1, s + 1)):
-            raise InputError(
-                None,
-                None,
-                f"expected shards 1…{s} of {s}, each once",
-                f"found shards {', '.join(map(str, got))}",
-            )
-        order = sorted(range(len(files)), key=lambda k: int(files[k].attrs["shard"]))
-        files = [files[k] for k in order]
-        names = [parts[k] for k in order]
-        n = int(first["segments"])
-        layout = str(first["layout"])
-        with atomic_path(out) as tmp:
-            with h5py.File(tmp, "w") as h5:
-                for k, v in first.items():
-                    if k not in ("candidates", "bound_passed", "row_start", "row_stop"):
-                        h5.attrs[k] = v
-                h5.attrs["shard"], h5.attrs["shards"] = 1, 1
-                if layout == "csr":
-                    _merge_csr(h5, files, names, n)
-                else:
-                    _merge_dense(h5, files, names, n)
-        return {"segments": n, "layout": layout, "shards": len(parts)}
-    finally:
-        for f in files:
-            f.close()
-
-
-def _merge_csr(h5: h5py.File, files: list[h5py.File], names: list, n: int) -> None:
-    sample, natural = files[0]["sample"][()], files[0]["natural"][()]
-    rows, ind, dat = [], [], []
-    cand = passed = 0
-    for p, f in zip(names, files):
-        if not (
-            np.array_equal(f["sample"][()], sample)
-            and np.array_equal(f["natural"][()], natural, equal_nan=True)
-        ):
-            raise InputError(
-                p,
-                None,
-                "expected the same sample and natural distances in every shard",
-                "found others",
-            )
-        rows.append(f["rows"][()])
-        ind.append(f["indices"][()])
-        dat.append(f["data"][()])
-        cand += int(f.attrs["candidates"])
-        passed += int(f.attrs["bound_passed"])
-    i, j, d = np.concatenate(rows), np.concatenate(ind), np.concatenate(dat)
-    o = np.lexsort((j, i))
-    ptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(i, minlength=n), out=ptr[1:])
-    h5.attrs["candidates"], h5.attrs["bound_passed"] = cand, passed
-    _write_arrays(h5, ptr, j[o], d[o], natural, files[0]["sample_rows"][()], sample)
-
-
-def _merge_dense(h5: h5py.File, files: list[h5py.File], names: list, n: int) -> None:
-    at = 0
-    for p, f in zip(names, files):
-        if int(f.attrs["row_start"]) != at:
-            raise InputError(
-                p, None, f"expected rows from {at}", f"found {int(f.attrs['row_start'])}"
-            )
-        at = int(f.attrs["row_stop"])
-    h5.attrs["row_start"], h5.attrs["row_stop"] = 0, n
-    for name in ("distances", "raw"):
-        if name not in files[0]:
-            continue
-        ds = h5.create_dataset(
-            name,
-            shape=(n, n),
-            dtype="f8",
-            track_times=False,
-            fletcher32=True,
-            chunks=(chunk_rows(n), max(n, 1)),
-        )
-        for f in files:
-            a = int(f.attrs["row_start"])
-            src = f[name]
-            for r0 in range(0, src.shape[0], 1024):
-                blk = src[r0 : r0 + 1024]
-                ds[a + r0 : a + r0 + blk.shape[0]] = blk

@@ -6,26 +6,18 @@ import argparse
 import time
 
 from ...core.errors import InputError
-from ...graph.build import (
-    AUTO_COVERAGE,
-    AUTO_DEGREE,
-    AUTO_QUANTILE,
-    SUCCESSOR_FACTOR,
-    build_graph,
-    format_summary,
-    write_graph,
-)
-from ...graph.distance import METRICS, open_distances, parse_shard, parse_weights, write_distances
+from ...graph.blocks import parse_shard
+from ...graph.build import build_graph, format_summary
+from ...graph.distance import parse_weights, write_distances
+from ...graph.distances_file import open_distances
+from ...graph.graph_file import json_path, write_graph
+from ...graph.merge import merge_distances
+from ...graph.metrics import DEFAULT_METRIC, METRICS, describe
 from ...graph.segments import read_segments
-from ...graph.sparse import (
-    AUTO_SPARSE_N,
-    KEEP_QUANTILE,
-    PIVOTS,
-    SparseDistances,
-    choose_method,
-    merge_distances,
-    write_sparse,
-)
+from ...graph.sparse import AUTO_SPARSE_N, KEEP_QUANTILE, PIVOTS, choose_method, write_sparse
+from ...graph.sparse_layout import SparseDistances
+from ...graph.threshold import AUTO_COVERAGE, AUTO_DEGREE, AUTO_QUANTILE
+from ...graph.weights import SUCCESSOR_FACTOR
 from ...motion.contacts import CONTACT_PENALTY, ContactPenalty, window_labels
 from ..options import fraction, integer, non_negative, positive
 
@@ -42,8 +34,6 @@ def _threshold(text: str) -> float | str:
 
 
 def _graph_io(a: argparse.Namespace) -> tuple[list, dict, tuple]:
-    from ...graph.build import json_path
-
     return [a.distances, a.segments], {"-o": a.output, "-o's .json": json_path(a.output)}, ()
 
 
@@ -53,10 +43,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("-o", "--output", required=True, help="distances HDF5 to write")
     parser.add_argument(
         "--metric",
-        choices=METRICS,
-        default="joint_angle",
-        help="joint_angle (the report's, mean degrees per bone per frame) or pointcloud "
-        "(Kovar, mean squared m² per joint per frame)",
+        choices=tuple(METRICS),
+        default=DEFAULT_METRIC,
+        help=describe(),
     )
     parser.add_argument("--weights", default=None, help="per-bone weights, e.g. lfemur=2,rfemur=2")
     parser.add_argument(

@@ -63,7 +63,7 @@ def _mp4(args: argparse.Namespace) -> str | None:
 
 
 def _io(args: argparse.Namespace) -> tuple[list, dict, tuple]:
-    from ...graph.build import json_path
+    from ...graph.graph_file import json_path
     from ...viz.render import FIGURES
 
     inputs = [args.segments, args.distances, args.graph, json_path(args.graph), args.amc]

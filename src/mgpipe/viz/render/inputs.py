@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...core.errors import InputError
-from ...graph import build as graph_mod
-from ...graph.distance import open_distances, sample_rows
+from ...graph import graph_file as graph_mod
+from ...graph.distances_file import open_distances, sample_rows
 from ...graph.segments import Segments, read_segments
 from ...io.acclaim import parse_amc
 from ...io.graphml import GraphArrays, read_graph_arrays

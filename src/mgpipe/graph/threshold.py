@@ -1,0 +1,200 @@
+"""The auto threshold (docs/formats.md, Graph): the larger of a quantile of the distances and the
+smallest quantile level whose graph's largest strongly connected component holds enough nodes.
+Scale-free: neither part depends on units, ``Nb`` or skeleton."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..core.errors import InputError
+from .distances_file import sample_rows
+from .edges import MinimaPool, check_radius, pairs_below, row_spans, stored_pairs_below
+from .sparse_layout import SparseDistances
+from .weights import scc_coverage
+
+# auto threshold: at least this quantile of the off-diagonal distances … (0.3 %: on walker_fwd3 the
+# 1 % level gave foot skating 1.31–1.63× the worst source over seeds 0–3, 0.3 % gives 1.01–1.24×
+# over seeds 0–7 with every 1-minute walk still visiting all three clips; coverage below keeps it
+# connected)
+AUTO_QUANTILE = 0.003
+AUTO_COVERAGE = 0.90  # … and at least enough for the largest SCC to hold this node fraction
+# … but never a quantile giving more than this many transitions per segment: a fixed quantile's
+# out-degree grows with the database (0.3 % of 33,175 segments: 99 per node, and walks that take a
+# transition at nearly every segment skated 0.70–0.97× the median source in 2 of 5 seeds even
+# after the footskate cleanup; 10 per node: docs/design.md §2). Below 3,334 segments it is inert.
+AUTO_DEGREE = 10.0
+
+
+def offdiagonal_sample(dist: Any) -> np.ndarray:
+    """Sorted off-diagonal distances (all of them, or an evenly spaced row sample when huge)."""
+    n = int(dist.shape[0])
+    rows = sample_rows(n)
+    if rows.size == 0:
+        return np.zeros(0)
+    if isinstance(dist, SparseDistances):  # the same rows, stored in full by the sparse stage
+        mask = np.ones(dist.sample.shape, dtype=bool)
+        mask[np.arange(rows.size), rows] = False
+        return np.sort(dist.sample[mask])
+    step = int(rows[1] - rows[0]) if rows.size > 1 else n
+    vals = []
+    for a, b in row_spans(n):
+        first = a + (-a) % step  # read only the sampled rows (h5py slices with a step)
+        rows = np.arange(first, b, step)
+        if rows.size == 0:
+            continue
+        blk = np.asarray(dist[first:b:step], dtype=float)
+        mask = np.ones(blk.shape, dtype=bool)
+        mask[np.arange(rows.size), rows] = False
+        vals.append(blk[mask])
+    return np.sort(np.concatenate(vals))
+
+
+class _CoverageProbe:
+    """The largest SCC's node fraction of the graph at quantile level k, each level built once.
+
+    Probes hold only int32 pairs; t above every distance is known to give a complete graph
+    without building it; sparse distances know the graph only up to their radius."""
+
+    def __init__(
+        self,
+        dist: Any,
+        natural_next: np.ndarray,
+        vals: np.ndarray,
+        levels: np.ndarray,
+        self_edges: bool,
+        pool: MinimaPool | None,
+        coverage: float,
+    ) -> None:
+        self.dist, self.vals, self.levels = dist, vals, levels
+        self.self_edges, self.pool, self.coverage = self_edges, pool, coverage
+        self.n = natural_next.size
+        self.top = len(levels) - 1
+        nat_ok = natural_next >= 0
+        self.nat_src = np.flatnonzero(nat_ok).astype(np.int32)
+        self.nat_dst = natural_next[nat_ok].astype(np.int32)
+        self.seen: dict[int, float] = {}
+        self.sparse = isinstance(dist, SparseDistances)
+        self._stored: list[float] = []  # sparse: coverage with every stored pair
+
+    def t_at(self, k: int) -> float:
+        if k >= self.top:
+            return float(np.nextafter(self.vals[-1], np.inf))
+        return float(np.quantile(self.vals, self.levels[k]))
+
+    def _coverage(self, s: np.ndarray, d: np.ndarray) -> float:
+        src = np.concatenate([s, self.nat_src])
+        return scc_coverage(self.n, src, np.concatenate([d, self.nat_dst]))
+
+    def _cover_stored(self) -> float:
+        """Sparse: the coverage with every stored pair (t just above the radius)."""
+        if not self._stored:
+            if self.pool is not None:
+                s, d = self.pool.i, self.pool.j
+            else:
+                s, d = stored_pairs_below(
+                    self.dist, np.inf, self.self_edges, False, None, np.int32
+                )[:2]
+            self._stored.append(self._coverage(s, d))
+        return self._stored[0]
+
+    def _above_radius(self) -> float:
+        """Unknown above the radius, but at least the stored pairs' coverage (the largest SCC
+        only grows with t): enough for every decision once that reaches the goal."""
+        c = self._cover_stored()
+        if c < self.coverage:
+            raise InputError(
+                self.dist.path or None,
+                None,
+                f"expected the sparse distances' radius {self.dist.radius:.6g} to reach "
+                f"--auto-coverage {self.coverage:g} (rerun 'mgpipe distances' with a larger "
+                "--keep-quantile, or use --method dense, or lower --auto-coverage)",
+                f"found a largest SCC of {c:.3f} of the nodes with every stored pair",
+            )
+        return c
+
+    def __call__(self, k: int) -> float:
+        if k not in self.seen:
+            t = self.t_at(k)
+            if self.sparse and t > self.dist.radius:
+                self.seen[k] = self._above_radius()
+            elif self.pool is not None:
+                m = self.pool.d < t
+                self.seen[k] = self._coverage(self.pool.i[m], self.pool.j[m])
+            elif k >= self.top:
+                self.seen[k] = 1.0  # every pair is an edge: one complete graph
+            else:
+                s, d = pairs_below(self.dist, t, self.self_edges, with_distance=False)
+                self.seen[k] = self._coverage(s, d)
+        return self.seen[k]
+
+
+def _levels(quantile: float) -> np.ndarray:
+    """The quantile levels probed: 0.1 % steps, plus ``quantile`` when it is off them."""
+    levels = np.round(np.arange(1, 1001) / 1000, 3)
+    if not np.isclose(levels, quantile, rtol=0, atol=1e-12).any():  # off the 0.1 % steps
+        levels = np.sort(np.append(levels, quantile))
+    return levels
+
+
+def _first_covering(cover: _CoverageProbe, lo: int, coverage: float) -> int:
+    """The smallest level from ``lo`` whose coverage reaches ``coverage`` (or the best coverage
+    any level reaches): doubling the level, then bisection (coverage only grows with t)."""
+    top = cover.top
+    if cover(lo) >= coverage:
+        return lo
+    hi = lo
+    while cover(hi) < coverage and hi < top:
+        lo = hi
+        hi = min(2 * hi + 1, top)
+    goal = min(coverage, cover(hi))
+    while lo + 1 < hi:  # cover(lo) < goal <= cover(hi)
+        mid = (lo + hi) // 2
+        if cover(mid) >= goal:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def auto_threshold(
+    dist: Any,
+    natural_next: np.ndarray,
+    *,
+    self_edges: bool = False,
+    local_minima: bool = False,
+    quantile: float = AUTO_QUANTILE,
+    coverage: float = AUTO_COVERAGE,
+    pool: MinimaPool | None = None,
+    degree: float = AUTO_DEGREE,
+) -> tuple[float, dict[str, Any]]:
+    """Scale-free threshold: ``max(t_q, t_cover)``.
+
+    ``t_q`` is the ``quantile`` of the off-diagonal distances (enough transitions for variety),
+    lowered to ``degree / (N − 1)`` where that is smaller (at most ``degree`` transitions per
+    segment on average, whatever the database's size; 0: no cap);
+    ``t_cover`` is the smallest quantile level (0.1 % steps) whose graph, built by the same rules,
+    has a largest SCC holding ``coverage`` of the nodes. If no t reaches ``coverage`` (possible
+    with ``local_minima``), the smallest t reaching the best coverage is used.
+    """
+    n = natural_next.size
+    vals = offdiagonal_sample(dist)
+    if vals.size == 0:
+        return float("inf"), {"rule": "single node", "quantile": 1.0, "coverage_reached": True}
+    if local_minima and pool is None:
+        pool = MinimaPool.of(dist, natural_next, self_edges)
+    if degree > 0 and n > 1:
+        quantile = min(quantile, degree / (n - 1))
+    levels = _levels(quantile)
+    cover = _CoverageProbe(dist, natural_next, vals, levels, self_edges, pool, coverage)
+    lo = min(int(np.searchsorted(levels, quantile - 1e-12)), cover.top)
+    k = _first_covering(cover, lo, coverage)
+    if cover.sparse:
+        check_radius(dist, cover.t_at(k))
+    return cover.t_at(k), {
+        "rule": f"max(q{quantile:.3g}, smallest quantile with largest SCC >= {coverage:g})",
+        "quantile": float(levels[k]),
+        "probes": len(cover.seen),
+        "coverage_reached": bool(cover(k) >= coverage),
+    }
