@@ -194,14 +194,7 @@ def write_segments(
     clips, cuts = build_segments(clip_paths, length, blend)
     mirrored = [False] * len(clips)
     if mirror:
-        rig = Rig.from_skeleton(clips[0].skeleton)
-        try:
-            plan = mirror_plan(rig)
-        except InputError as err:
-            raise InputError(clips[0].path, None, err.expected, err.found) from None
-        clips = clips + [mirror_clip(c, plan, rig) for c in clips]
-        cuts = cuts + cuts
-        mirrored += [True] * len(mirrored)
+        clips, cuts, mirrored = _with_mirrors(clips, cuts)
     seg_clip = np.concatenate([np.full(len(c), k) for k, c in enumerate(cuts)]).astype(np.int64)
     seg_start = np.array([attrs for c in cuts for attrs, _ in c], dtype=np.int64)
     seg_stop = np.array([b for c in cuts for _, b in c], dtype=np.int64)
@@ -233,22 +226,37 @@ def write_segments(
         write_dataset(h5, "segment_stop", seg_stop)
         write_dataset(h5, "joint_names", string_array(c0.joint_names))
         write_dataset(h5, "parents", Rig.from_skeleton(c0.skeleton).parents)
-        write_dataset(
-            h5, "root_translation", np.concatenate([c.root_translation for c in clips]), True
-        )
-        write_dataset(
-            h5, "local_rotations", np.concatenate([c.local_rotations for c in clips]), True
-        )
-        write_dataset(h5, "positions", np.concatenate([c.positions for c in clips]), True)
-        # contact labels, computed per clip (never across a clip boundary): mgpipe.motion.contacts
-        parents = Rig.from_skeleton(c0.skeleton).parents
-        mpu = c0.skeleton.meters_per_unit
-        labels = [clip_contacts(c.positions, c.joint_names, parents, c.fps, mpu) for c in clips]
-        write_dataset(h5, "contacts", np.concatenate(labels).astype(np.uint8), True)
-        attrs["contact_rule"] = DEFAULT_RULE.describe()
+        _write_frames(h5, clips)
         write_amc_layout(h5, c0.motion)
         write_dataset(h5, "skeleton_asf", np.array(c0.skeleton.text, dtype=object))
     return read_segments(path)
+
+
+def _with_mirrors(
+    clips: list[Clip], cuts: list[list[tuple[int, int]]]
+) -> tuple[list[Clip], list[list[tuple[int, int]]], list[bool]]:
+    """The clips, then each one's mirror cut the same way; which of them are mirrors."""
+    rig = Rig.from_skeleton(clips[0].skeleton)
+    try:
+        plan = mirror_plan(rig)
+    except InputError as err:
+        raise InputError(clips[0].path, None, err.expected, err.found) from None
+    mirrors = [mirror_clip(c, plan, rig) for c in clips]
+    return clips + mirrors, cuts + cuts, [False] * len(clips) + [True] * len(clips)
+
+
+def _write_frames(h5, clips: list[Clip]) -> None:
+    """Every frame of the clips, concatenated, and their foot contact labels."""
+    c0 = clips[0]
+    write_dataset(h5, "root_translation", np.concatenate([c.root_translation for c in clips]), True)
+    write_dataset(h5, "local_rotations", np.concatenate([c.local_rotations for c in clips]), True)
+    write_dataset(h5, "positions", np.concatenate([c.positions for c in clips]), True)
+    # contact labels, computed per clip (never across a clip boundary): mgpipe.motion.contacts
+    parents = Rig.from_skeleton(c0.skeleton).parents
+    mpu = c0.skeleton.meters_per_unit
+    labels = [clip_contacts(c.positions, c.joint_names, parents, c.fps, mpu) for c in clips]
+    write_dataset(h5, "contacts", np.concatenate(labels).astype(np.uint8), True)
+    h5.attrs["contact_rule"] = DEFAULT_RULE.describe()
 
 
 def read_segments(path: str | os.PathLike, frames: bool | Collection[str] = True) -> Segments:

@@ -255,21 +255,11 @@ def write_sparse(
     entry ≤ radius atomically (CSR; a shard ``(k, S)``: the k-th of S runs of row groups, as
     COO rows, joined by ``merge_distances``). Returns figures (counts and seconds per phase)."""
     weights = dict(weights or {})
-    if not (0 < keep_quantile <= 1):
-        raise InputError.of_param(
-            "keep_quantile", "expected 0 < --keep-quantile ≤ 1", f"found {keep_quantile}"
-        )
-    if keep_radius is not None and not (np.isfinite(keep_radius) and keep_radius >= 0):
-        raise InputError.of_param(
-            "keep_radius", "expected --keep-radius ≥ 0", f"found {keep_radius}"
-        )
-    if pivots < 1:
-        raise InputError.of_param("pivots", "expected --pivots ≥ 1", f"found {pivots}")
+    _check_params(keep_quantile, keep_radius, pivots)
     t0 = time.perf_counter()
     plan = DistancePlan(seg, metric, weights)
-    n = plan.n
     times: dict[str, float] = {}
-    srows = sample_rows(n)
+    srows = sample_rows(plan.n)
     sample = compute_sample(plan, srows, threads)
     radius = sample_quantile(sample, srows, keep_quantile) if srows.size else 0.0
     radius = max(radius, float(keep_radius or 0.0))
@@ -284,27 +274,18 @@ def write_sparse(
     t = time.perf_counter()
     natural = natural_distances(plan, seg.natural_next())
     times["natural"] = time.perf_counter() - t
-    part = shard is not None and shard != (1, 1)
-    with atomic_path(path) as tmp:
-        with h5py.File(tmp, "w") as h5:
-            write_header(h5, plan, seg, weights, "csr", shard)
-            a_ = h5.attrs
-            a_["radius"] = radius
-            a_["keep_quantile"] = keep_quantile
-            a_["keep_radius"] = float(keep_radius or 0.0)
-            a_["pivots"] = piv.size
-            a_["candidates"] = counts["candidates"]
-            a_["bound_passed"] = counts["bound_passed"]
-            if part:
-                write_vector(h5, "rows", i.astype(np.int64))
-                ptr = None
-            else:
-                ptr = np.zeros(n + 1, dtype=np.int64)
-                np.cumsum(np.bincount(i, minlength=n), out=ptr[1:])
-            write_arrays(h5, ptr, j, d, natural, srows, sample)
+    params = {
+        "radius": radius,
+        "keep_quantile": keep_quantile,
+        "keep_radius": float(keep_radius or 0.0),
+        "pivots": piv.size,
+        "candidates": counts["candidates"],
+        "bound_passed": counts["bound_passed"],
+    }
+    _write(path, plan, seg, weights, shard, params, (i, j, d, natural, srows, sample))
     times["total"] = time.perf_counter() - t0
     return {
-        "segments": n,
+        "segments": plan.n,
         "metric": metric,
         "units": plan.units,
         "layout": "csr",
@@ -314,3 +295,42 @@ def write_sparse(
         **counts,
         "seconds": times,
     }
+
+
+def _check_params(keep_quantile: float, keep_radius: float | None, pivots: int) -> None:
+    if not (0 < keep_quantile <= 1):
+        raise InputError.of_param(
+            "keep_quantile", "expected 0 < --keep-quantile ≤ 1", f"found {keep_quantile}"
+        )
+    if keep_radius is not None and not (np.isfinite(keep_radius) and keep_radius >= 0):
+        raise InputError.of_param(
+            "keep_radius", "expected --keep-radius ≥ 0", f"found {keep_radius}"
+        )
+    if pivots < 1:
+        raise InputError.of_param("pivots", "expected --pivots ≥ 1", f"found {pivots}")
+
+
+def _write(
+    path: str | os.PathLike,
+    plan: DistancePlan,
+    seg: Segments,
+    weights: Mapping[str, float],
+    shard: tuple[int, int] | None,
+    params: dict[str, Any],
+    arrays: tuple[np.ndarray, ...],
+) -> None:
+    """The csr file (a shard: its entries' rows instead of ``indptr``), atomically."""
+    i, j, d, natural, srows, sample = arrays
+    part = shard is not None and shard != (1, 1)
+    with atomic_path(path) as tmp:
+        with h5py.File(tmp, "w") as h5:
+            write_header(h5, plan, seg, weights, "csr", shard)
+            for k, v in params.items():
+                h5.attrs[k] = v
+            if part:
+                write_vector(h5, "rows", i.astype(np.int64))
+                ptr = None
+            else:
+                ptr = np.zeros(plan.n + 1, dtype=np.int64)
+                np.cumsum(np.bincount(i, minlength=plan.n), out=ptr[1:])
+            write_arrays(h5, ptr, j, d, natural, srows, sample)

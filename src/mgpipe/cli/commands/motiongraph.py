@@ -38,6 +38,12 @@ def _graph_io(a: argparse.Namespace) -> tuple[list, dict, tuple]:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    _register_distances(sub)
+    _register_merge(sub)
+    _register_graph(sub)
+
+
+def _register_distances(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("distances", help="segment-to-segment transition distances (N×N)")
     parser.add_argument("segments", help="segments HDF5 (from 'mgpipe segment')")
     parser.add_argument("-o", "--output", required=True, help="distances HDF5 to write")
@@ -95,6 +101,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.set_defaults(func=_distances, io=lambda a: ([a.segments], {"-o": a.output}, ()))
 
+
+def _register_merge(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
         "merge-distances", help="join distance shards (--shard K/S) into one distances file"
     )
@@ -102,6 +110,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("-o", "--output", required=True, help="distances HDF5 to write")
     parser.set_defaults(func=_merge, io=lambda a: (a.parts, {"-o": a.output}, ()))
 
+
+def _register_graph(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("graph", help="motion graph from distances (GraphML + JSON summary)")
     parser.add_argument("distances", help="distances HDF5 (from 'mgpipe distances')")
     parser.add_argument("segments", help="the segments HDF5 the distances were computed from")
