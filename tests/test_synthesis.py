@@ -14,8 +14,9 @@ from scipy.spatial.transform import Rotation
 from mgpipe.cli.main import main
 from mgpipe.core.skeleton import Motion
 from mgpipe.evaluate.metrics import evaluate, motion_metrics
-from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import Segments, write_segments
 from mgpipe.io import pathtable
 from mgpipe.io.acclaim import parse_amc, parse_asf, parse_asf_text
