@@ -54,14 +54,13 @@ graph:
 synthesis:
   frames: 2400          # 20 s at 120 fps
   seed: 0
-  foot_cleanup: true    # pin planted feet (two-bone leg IK on the skeleton's own dofs)
+  foot_cleanup: all     # pin planted feet (two-bone leg IK on the skeleton's own dofs): all, seams, off
   transition: blend     # or inertialize: the new segment plus the old one's decaying offset
 
 # Parameter studies: `snakemake -c2 results/studies/{study}/summary.tsv` (or: studies). A grid
 # over any of segment.length, segment.blend, graph.threshold, graph.contact_aware, synthesis.seed,
-# synthesis.foot_cleanup, synthesis.transition;
-# other values come
-# from above. The two below measure the report's two observations on the embedded walks.
+# synthesis.foot_cleanup (e.g. [all, "off"]), synthesis.transition; other values come from above.
+# The two below measure the report's two observations on the embedded walks.
 studies:
   blend_window:
     dataset: walk

@@ -73,6 +73,7 @@ def plotly_frames_page(m, fps_view: float = 30.0) -> str:
     import plotly.io as pio
 
     from mgpipe.viz import viewer as v
+    from mgpipe.viz.viewer import figures as vf
 
     data = v.viewer_data(m, fps_view)
     fig = v.scene_figure(data, m)
@@ -81,7 +82,7 @@ def plotly_frames_page(m, fps_view: float = 30.0) -> str:
     views = data["views"]
     frames, steps = [], []
     for k, f in enumerate(data["frames"]):
-        x, y, z = v._plotly_xyz(v._figure_vertices(q[k], bones, data["head"]))
+        x, y, z = vf._plotly_xyz(vf._figure_vertices(q[k], bones, data["head"]))
         c = [(q[k, 0, 2] - views["mid"][0]) * views["unit"], (q[k, 0, 0] - views["mid"][1])]
         c[1] *= views["unit"]
         cz = (views["follow_height"] - views["mid"][2]) * views["unit"]
@@ -89,7 +90,7 @@ def plotly_frames_page(m, fps_view: float = 30.0) -> str:
         frames.append(
             dict(
                 name=str(k),
-                data=[dict(type="scatter3d", x=v._none(x), y=v._none(y), z=v._none(z))],
+                data=[dict(type="scatter3d", x=vf._none(x), y=vf._none(y), z=vf._none(z))],
                 traces=[2],
                 layout=dict(
                     scene=dict(
@@ -219,6 +220,7 @@ def main() -> int:
     ap.add_argument("--keep", help="write the pages here (default: a temporary directory)")
     args = ap.parse_args()
     from mgpipe.viz import viewer as v
+    from mgpipe.viz.viewer.page import _json
 
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -263,7 +265,7 @@ def main() -> int:
             b = text.index("</script>", a)
             figs = json.loads(text[a:b])
             figs["timeline"]["data"] = [t for t in figs["timeline"]["data"] if t["type"] != "bar"]
-            text = text[:a] + v._json(figs) + text[b:]
+            text = text[:a] + _json(figs) + text[b:]
             (out / "gl3d.html").write_text(text, encoding="utf-8")
             print(f"gl3d bundle, 20 s walk: {(out / 'gl3d.html').stat().st_size / 1e6:.2f} MB")
             pages["gl3d"] = (out / "gl3d.html", PLAYER)

@@ -1,5 +1,5 @@
 # Glue between the config and the rules: the mgpipe.workflow package decides (config types,
-# datasets, studies); here are the input functions and the helpers that write stage options.
+# datasets, studies, each stage's options); here are the input functions and how jobs call mgpipe.
 
 import shlex
 from pathlib import Path
@@ -12,6 +12,7 @@ from mgpipe.workflow.codehash import stage_hash
 from mgpipe.workflow.config import check_config, check_yaml_file, load_schema, name_pattern
 from mgpipe.workflow.datasets import CMU_DIR, Datasets, rule_free_names
 from mgpipe.workflow.interpreter import interpreter
+from mgpipe.workflow.options import follow_spec, opts, stage_options
 from mgpipe.workflow.studies import (
     STAGE_DIRS,
     STUDY_PARAMS,
@@ -20,6 +21,7 @@ from mgpipe.workflow.studies import (
     load_studies,
 )
 from mgpipe.workflow.targets import (
+    CAPTIONS,
     PLOTS,
     batch_targets,
     dataset_targets,
@@ -48,39 +50,6 @@ else:
     MGPIPE = f"{shlex.quote(interpreter())} -m mgpipe"
 
 
-def opts(**kw):
-    """``--name=value`` options (``_`` → ``-``); None and False leave one out, True is a flag.
-
-    One string per rule: Snakemake's params trigger compares the set of values without their
-    names, so the names must travel with the values (docs/workflow.md).
-    """
-    out = []
-    for k, v in kw.items():
-        flag = f"--{k.replace('_', '-')}"
-        if v is None or v is False:
-            continue
-        if v is True:
-            out.append(flag)
-        else:
-            out.append(shlex.quote(f"{flag}={v:g}" if isinstance(v, float) else f"{flag}={v}"))
-    return " ".join(out)
-
-
-def distance_args():
-    d = config["distance"]
-    return opts(
-        metric=d["metric"],
-        weights=weights_opt(d["weights"]),
-        method=d["method"],
-        keep_quantile=float(d["keep_quantile"]),
-        keep_radius=None if d["keep_radius"] is None else float(d["keep_radius"]),
-    )
-
-
-def weights_opt(weights):
-    return ",".join(f"{b}={w:g}" for b, w in sorted(weights.items())) or None
-
-
 def dataset(ds):
     """The resolved dataset (its files found and checked), or the one-line error."""
     return checked(DATASETS.__getitem__, ds)
@@ -91,12 +60,14 @@ def clip_files(ds):
     return [f"results/{ds}/clips/{clip}.h5" for clip in dataset(ds).clips]
 
 
-def path_study_dataset(w):
-    return PATH_STUDIES[w.pstudy].dataset
-
-
-def study_dataset(w):
-    return STUDIES[w.study].dataset
+def job_dataset(w):
+    """The dataset a job works on: its {ds}, or its study's or path study's (so the study rules
+    keep the dataset inputs and params of the pipeline rules they reuse)."""
+    if "study" in w.keys():
+        return STUDIES[w.study].dataset
+    if "pstudy" in w.keys():
+        return PATH_STUDIES[w.pstudy].dataset
+    return w.ds
 
 
 def study_points(w):

@@ -1,4 +1,6 @@
-# clips → segments → distances → graph, for dataset {ds}.
+# clips → segments → distances → graph, for dataset {ds}. Each stage's options come from
+# stage_options (mgpipe.workflow.options); study rules reuse these rules with `use rule`, and the
+# same call gives them their grid point's values (from the wildcards).
 
 
 rule convert:
@@ -24,7 +26,7 @@ rule convert:
 rule segment:
     """Cut the dataset's clips into segments of L frames: the graph's nodes."""
     input:
-        lambda w: clip_files(w.ds),
+        lambda w: clip_files(job_dataset(w)),
     output:
         "results/{ds}/segments.h5",
     log:
@@ -34,13 +36,9 @@ rule segment:
     conda:
         "../envs/mgpipe.yaml"
     params:
-        args=opts(
-            length=config["segment"]["length"],
-            blend=config["segment"]["blend"],
-            mirror=config["segment"]["mirror"],
-        ),
+        args=lambda w: stage_options("segment", config, w),
         code=stage_hash("segment"),
-        note=lambda w: dataset(w.ds).pool_note,
+        note=lambda w: dataset(job_dataset(w)).pool_note,
     shell:
         "echo {params.note:q} > {log:q}; "
         f"{MGPIPE} segment -o {{output:q}} {{params.args}} -- {{input:q}} >> {{log:q}} 2>&1"
@@ -63,7 +61,7 @@ rule distances:
         "../envs/mgpipe.yaml"
     threads: 4  # rows split over up to 4 threads; Snakemake caps this at --cores
     params:
-        args=distance_args(),
+        args=lambda w: stage_options("distances", config, w),
         code=stage_hash("distances"),
     shell:
         f"{MGPIPE} distances -o {{output:q}} --threads={{threads}} {{params.args}}"
@@ -88,7 +86,7 @@ if SHARDS > 1:  # the dataset's distances as S jobs plus a merge (studies keep o
             "../envs/mgpipe.yaml"
         threads: 4
         params:
-            args=distance_args(),
+            args=lambda w: stage_options("distances", config, w),
             shard=lambda w: f"--shard={w.k}/{SHARDS}",
             code=stage_hash("distances"),
         shell:
@@ -135,13 +133,7 @@ rule graph:
     conda:
         "../envs/mgpipe.yaml"
     params:
-        args=opts(
-            threshold=config["graph"]["threshold"],
-            successor_factor=config["graph"]["successor_factor"],
-            auto_degree=config["graph"]["auto_degree"],
-            no_prune=not config["graph"]["prune"],
-            contact_aware=config["graph"]["contact_aware"],
-        ),
+        args=lambda w: stage_options("graph", config, w),
         code=stage_hash("graph"),
     shell:
         f"{MGPIPE} graph -o {{output.graph:q}} {{params.args}}"

@@ -1,13 +1,7 @@
 # Path following (docs/follow.md): motion that walks each configured path (config `paths:`),
 # its metrics against the path and the sources; path studies over the graph, search and path.
 
-from mgpipe.workflow.paths import (
-    PATH_STAGE_DIRS,
-    check_paths,
-    follow_options,
-    load_path_studies,
-    path_spec,
-)
+from mgpipe.workflow.paths import PATH_STAGE_DIRS, check_paths, load_path_studies
 
 checked(check_paths, config)
 PATH_STUDIES = checked(load_path_studies, config, DATASETS)
@@ -68,8 +62,8 @@ rule follow:
     conda:
         "../envs/mgpipe.yaml"
     params:
-        spec=lambda w: path_spec(config["paths"], w.path)[0],
-        args=lambda w: opts(frames=path_spec(config["paths"], w.path)[1], **follow_options(config)),
+        spec=lambda w: follow_spec(config, w),
+        args=lambda w: stage_options("follow", config, w),
         code=stage_hash("synthesize"),
     shell:
         f"{MGPIPE} synthesize -o {{output.amc:q}} --path={{output.path:q}}"
@@ -82,7 +76,7 @@ rule follow_metrics:
     input:
         amc="results/{ds}/paths/{path}.amc",
         path="results/{ds}/paths/{path}/path.tsv",
-        asf=lambda w: dataset(w.ds).asf,
+        asf=lambda w: dataset(job_dataset(w)).asf,
         sources="results/{ds}/segments.h5",  # every clip of the graph, on its skeleton
     output:
         report(
@@ -98,8 +92,8 @@ rule follow_metrics:
     conda:
         "../envs/mgpipe.yaml"
     params:
-        spec=lambda w: path_spec(config["paths"], w.path)[0],
-        args=lambda w: opts(fps=dataset(w.ds).fps),
+        spec=lambda w: follow_spec(config, w),
+        args=lambda w: opts(fps=dataset(job_dataset(w)).fps),
         code=stage_hash("metrics"),
     shell:
         f"{MGPIPE} metrics --asf={{input.asf:q}} --path={{input.path:q}} --json={{output:q}}"
@@ -120,7 +114,7 @@ rule follow_render:
         plots=[
             report(
                 f"results/{{ds}}/paths/{{path}}/plots/{p}.png",
-                caption=f"../report/plot_{p}.rst",
+                caption=f"../report/{CAPTIONS[p]}",
                 category="{ds}",
                 subcategory="paths",
             )
@@ -139,7 +133,7 @@ rule follow_render:
     conda:
         "../envs/mgpipe.yaml"
     params:
-        spec=lambda w: path_spec(config["paths"], w.path)[0],
+        spec=lambda w: follow_spec(config, w),
         plots_dir=lambda w, output: str(Path(output.plots[0]).parent),
         code=stage_hash("render"),
     shell:
@@ -171,23 +165,16 @@ use rule viewer as follow_viewer with:
 
 
 # ---- path studies: the pipeline's rules per grid point --------------------------------------
+# Each keeps the params of the rule it uses: stage_options reads the point from the wildcards.
 
 
 use rule segment as path_study_segment with:
-    input:
-        lambda w: clip_files(path_study_dataset(w)),
     output:
         f"{PATH_SEGMENTS_DIR}/segments.h5",
     log:
         f"{PATH_LOG}/{PATH_STAGE_DIRS['segments']}/segment.log",
     benchmark:
         f"{PATH_LOG}/{PATH_STAGE_DIRS['segments']}/segment.benchmark.tsv"
-    params:
-        args=lambda w: opts(
-            length=w.segment_length, blend=w.segment_blend, mirror=config["segment"]["mirror"]
-        ),
-        code=stage_hash("segment"),
-        note=lambda w: dataset(path_study_dataset(w)).pool_note,
 
 
 use rule distances as path_study_distances with:
@@ -212,14 +199,6 @@ use rule graph as path_study_graph with:
         f"{PATH_LOG}/{PATH_STAGE_DIRS['graph']}/graph.log",
     benchmark:
         f"{PATH_LOG}/{PATH_STAGE_DIRS['graph']}/graph.benchmark.tsv"
-    params:
-        args=lambda w: opts(
-            threshold=w.graph_threshold,
-            successor_factor=config["graph"]["successor_factor"],
-            auto_degree=config["graph"]["auto_degree"],
-            no_prune=not config["graph"]["prune"],
-        ),
-        code=stage_hash("graph"),
 
 
 use rule follow as path_study_follow with:
@@ -233,25 +212,13 @@ use rule follow as path_study_follow with:
         f"{PATH_LOG}/{PATH_STAGE_DIRS['motion']}/follow.log",
     benchmark:
         f"{PATH_LOG}/{PATH_STAGE_DIRS['motion']}/follow.benchmark.tsv"
-    params:
-        spec=lambda w: path_spec(config["paths"], w.path, w.path_size)[0],
-        args=lambda w: opts(
-            frames=path_spec(config["paths"], w.path)[1],
-            **follow_options(
-                config,
-                horizon=float(w.follow_horizon),
-                commit=float(w.follow_commit),
-                transition_cost=float(w.follow_transition_cost),
-            ),
-        ),
-        code=stage_hash("synthesize"),
 
 
 use rule follow_metrics as path_study_metrics with:
     input:
         amc=f"{PATH_MOTION_DIR}/motion.amc",
         path=f"{PATH_MOTION_DIR}/path.tsv",
-        asf=lambda w: dataset(path_study_dataset(w)).asf,
+        asf=lambda w: dataset(job_dataset(w)).asf,
         sources=f"{PATH_SEGMENTS_DIR}/segments.h5",
     output:
         f"{PATH_MOTION_DIR}/metrics.json",
@@ -259,10 +226,6 @@ use rule follow_metrics as path_study_metrics with:
         f"{PATH_LOG}/{PATH_STAGE_DIRS['motion']}/metrics.log",
     benchmark:
         f"{PATH_LOG}/{PATH_STAGE_DIRS['motion']}/metrics.benchmark.tsv"
-    params:
-        spec=lambda w: path_spec(config["paths"], w.path, w.path_size)[0],
-        args=lambda w: opts(fps=dataset(path_study_dataset(w)).fps),
-        code=stage_hash("metrics"),
 
 
 rule path_study_summary:

@@ -1,6 +1,8 @@
 # Parameter studies: the pipeline's own rules, run once per grid point of a Paramspace. A point's
 # directory nests the stages' parameters in pipeline order, so two points that differ only in a
-# later parameter (the seed, say) share the cached segments, distances and graph.
+# later parameter (the seed, say) share the cached segments, distances and graph. Each rule keeps
+# the params (and dataset inputs) of the rule it uses: stage_options and job_dataset read the
+# point and the study from the wildcards.
 
 STUDY = "results/studies/{study}"
 SEGMENTS_DIR = f"{STUDY}/{STAGE_DIRS['segments']}"
@@ -12,20 +14,12 @@ MOTION_LOG = f"logs/studies/{{study}}/{STAGE_DIRS['motion']}"
 
 
 use rule segment as study_segment with:
-    input:
-        lambda w: clip_files(study_dataset(w)),
     output:
         f"{SEGMENTS_DIR}/segments.h5",
     log:
         f"{SEGMENTS_LOG}/segment.log",
     benchmark:
         f"{SEGMENTS_LOG}/segment.benchmark.tsv"
-    params:
-        args=lambda w: opts(
-            length=w.segment_length, blend=w.segment_blend, mirror=config["segment"]["mirror"]
-        ),
-        code=stage_hash("segment"),
-        note=lambda w: dataset(study_dataset(w)).pool_note,
 
 
 use rule distances as study_distances with:
@@ -50,15 +44,6 @@ use rule graph as study_graph with:
         f"{GRAPH_LOG}/graph.log",
     benchmark:
         f"{GRAPH_LOG}/graph.benchmark.tsv"
-    params:
-        args=lambda w: opts(
-            threshold=w.graph_threshold,
-            successor_factor=config["graph"]["successor_factor"],
-            auto_degree=config["graph"]["auto_degree"],
-            no_prune=not config["graph"]["prune"],
-            contact_aware=w.graph_contact_aware == "True",
-        ),
-        code=stage_hash("graph"),
 
 
 use rule synthesize as study_synthesize with:
@@ -72,21 +57,13 @@ use rule synthesize as study_synthesize with:
         f"{MOTION_LOG}/synthesize.log",
     benchmark:
         f"{MOTION_LOG}/synthesize.benchmark.tsv"
-    params:
-        args=lambda w: opts(
-            frames=config["synthesis"]["frames"],
-            seed=w.synthesis_seed,
-            foot_cleanup="all" if w.synthesis_foot_cleanup == "True" else "off",
-            transition=w.synthesis_transition,
-        ),
-        code=stage_hash("synthesize"),
 
 
 use rule metrics as study_metrics with:
     input:
         amc=f"{MOTION_DIR}/motion.amc",
         path=f"{MOTION_DIR}/path.tsv",
-        asf=lambda w: dataset(study_dataset(w)).asf,
+        asf=lambda w: dataset(job_dataset(w)).asf,
         sources=f"{SEGMENTS_DIR}/segments.h5",
     output:
         f"{MOTION_DIR}/metrics.json",
@@ -94,9 +71,6 @@ use rule metrics as study_metrics with:
         f"{MOTION_LOG}/metrics.log",
     benchmark:
         f"{MOTION_LOG}/metrics.benchmark.tsv"
-    params:
-        args=lambda w: opts(fps=dataset(study_dataset(w)).fps),
-        code=stage_hash("metrics"),
 
 
 localrules:

@@ -21,12 +21,7 @@ rule synthesize:
     conda:
         "../envs/mgpipe.yaml"
     params:
-        args=opts(
-            frames=config["synthesis"]["frames"],
-            seed=config["synthesis"]["seed"],
-            foot_cleanup="all" if config["synthesis"]["foot_cleanup"] else "off",
-            transition=config["synthesis"]["transition"],
-        ),
+        args=lambda w: stage_options("synthesize", config, w),
         code=stage_hash("synthesize"),
     shell:
         f"{MGPIPE} synthesize -o {{output.amc:q}} --path={{output.path:q}} {{params.args}}"
@@ -38,7 +33,7 @@ rule metrics:
     input:
         amc="results/{ds}.amc",
         path="results/{ds}/path.tsv",
-        asf=lambda w: dataset(w.ds).asf,
+        asf=lambda w: dataset(job_dataset(w)).asf,
         sources="results/{ds}/segments.h5",  # every clip of the graph, on its skeleton
     output:
         report(
@@ -54,7 +49,7 @@ rule metrics:
     conda:
         "../envs/mgpipe.yaml"
     params:
-        args=lambda w: opts(fps=dataset(w.ds).fps),
+        args=lambda w: opts(fps=dataset(job_dataset(w)).fps),
         code=stage_hash("metrics"),
     shell:
         f"{MGPIPE} metrics --asf={{input.asf:q}} --path={{input.path:q}} --json={{output:q}}"
@@ -74,7 +69,7 @@ rule render:
         plots=[
             report(
                 f"results/{{ds}}/plots/{p}.png",
-                caption=f"../report/plot_{p}.rst",
+                caption=f"../report/{CAPTIONS[p]}",
                 category="{ds}",
                 subcategory="figures",
             )

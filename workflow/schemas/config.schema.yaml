@@ -189,9 +189,11 @@ properties:
       foot_cleanup:
         description: >
           pin planted feet (footskate cleanup: two-bone leg IK on the skeleton's dofs,
-          docs/formats.md); false writes the blended motion as it is
-        type: boolean
-        default: true
+          docs/formats.md): every contact (all), only contacts near a blend (seams: elsewhere the
+          output stays the source, bit for bit), or off (the blended motion as it is); passed to
+          mgpipe synthesize --foot-cleanup
+        enum: [all, seams, "off"]
+        default: all
       transition:
         description: >
           how a transition is smoothed over its Nb frames: the report's sinusoidal blend, or
@@ -222,7 +224,7 @@ properties:
             graph.threshold: {type: array, minItems: 1, uniqueItems: true, items: {$ref: "#/$defs/threshold"}}
             graph.contact_aware: {type: array, minItems: 1, uniqueItems: true, items: {type: boolean}}
             synthesis.seed: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
-            synthesis.foot_cleanup: {type: array, minItems: 1, uniqueItems: true, items: {type: boolean}}
+            synthesis.foot_cleanup: {type: array, minItems: 1, uniqueItems: true, items: {enum: [all, seams, "off"]}}
             synthesis.transition: {type: array, minItems: 1, uniqueItems: true, items: {enum: [blend, inertialize]}}
   paths:
     description: >

@@ -3,7 +3,9 @@
 Snakemake reruns a job whose parameters changed, so with this hash among them an upgraded mgpipe
 reruns exactly the stages whose code changed (``snakemake -n`` lists them), and no other. The
 code of a stage is the module in ``mgpipe.cli.commands`` that registers the subcommand plus every
-mgpipe module it imports, transitively (imports inside functions included): a static, slightly
+mgpipe module it imports, transitively (imports inside functions included), with the data files
+beside those modules (the viewer's page, style and script) and the modules a string names as
+``"mgpipe.<module>:<name>"`` (the figure registry, ``mgpipe.viz.registry``): a static, slightly
 generous closure, so a change never goes unnoticed. The package version counts only for stages
 that import it (they write it into their outputs).
 """
@@ -30,6 +32,7 @@ def _module_file(root: Path, dotted: str) -> Path | None:
 _FROM = re.compile(r"^[ \t]*from[ \t]+(\.*)([\w.]*)[ \t]+import[ \t]+(\([^)]*\)|[^\n#]*)", re.M)
 _IMPORT = re.compile(r"^[ \t]*import[ \t]+([^\n#]+)", re.M)
 _PARSER = re.compile(r"\.add_parser\(\s*[\"']([^\"']+)[\"']")
+_NAMED = re.compile(r"[\"']mgpipe((?:\.\w+)+)(?::\w+)?[\"']")  # "mgpipe.a.b:function"
 
 
 def _names(text: str) -> list[str]:
@@ -64,6 +67,7 @@ def _scan(root: Path, path: Path) -> tuple[frozenset[str], frozenset[str]]:
         for name in _names(names):
             if name.split(".")[0] == root.name:
                 found.add(".".join(name.split(".")[1:]))
+    found.update(dotted[1:] for dotted in _NAMED.findall(text))
     return frozenset(found), frozenset(_PARSER.findall(text))
 
 
@@ -88,7 +92,13 @@ def stage_hash(command: str, root: Path = PACKAGE_ROOT) -> str:
             mod = _module_file(root, dotted)
             if mod is not None and mod not in seen:
                 todo.append(mod)
+    data = {
+        f
+        for d in {p.parent for p in seen}
+        for f in d.iterdir()
+        if f.is_file() and f.suffix not in (".py", ".pyc")
+    }
     h = hashlib.sha256()
-    for path in sorted(seen):
+    for path in sorted(seen.keys() | data):
         h.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()[:12]

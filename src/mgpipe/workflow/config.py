@@ -6,7 +6,9 @@ Snakemake reads nested ``--config`` values with YAML's base loader, so every sca
 enough: it leaves ``1e-3`` a string (YAML 1.1 floats need a dot), turns ``1_000`` into 1000 and a
 folder named ``2024`` into a number. So the schema decides: each value the schema rejects *only
 for its type* is re-read as the type the schema asks for (a number, a boolean, null, or a string
-where Snakemake's own parser made a number). jsonschema finds those values (``$ref``, ``oneOf``
+where Snakemake's own parser made a number). A config file's unquoted ``off`` arrives as false
+(YAML 1.1); where the schema wants a word of an enum, it becomes that word again (``off``, not
+``all``: ``true`` fits no word and is refused). jsonschema finds those values (``$ref``, ``oneOf``
 included); nothing here walks the schema by hand.
 """
 
@@ -78,10 +80,18 @@ def _repairs(err: jsonschema.ValidationError) -> Iterator[tuple[list[Any], Any]]
     """(path, value) for each value rejected only for its type that can be re-read as it."""
     for sub in err.context or []:
         yield from _repairs(sub)
+    value = err.instance
+    if err.validator == "enum" and isinstance(value, bool):
+        # YAML 1.1 (Snakemake's config files) reads an unquoted `off` as false: the enum's word
+        words = [
+            w for w in err.validator_value if isinstance(w, str) and _BOOL.get(w.lower()) is value
+        ]
+        if len(words) == 1:
+            yield list(err.absolute_path), words[0]
+        return
     if err.validator != "type":
         return
     wanted = _types(err.validator_value)
-    value = err.instance
     if isinstance(value, str):
         for kind in wanted:
             ok, typed = _spelled(value, kind)

@@ -39,7 +39,6 @@ PATH_STAGE_DIRS = {
     "graph": "/".join(_LEVELS[:3]),
     "motion": "/".join(_LEVELS),
 }
-FOLLOW_KEYS = ("horizon", "commit", "transition_cost", "tolerance")
 
 
 def path_spec(paths: Mapping[str, Any], name: str, size: Any = None) -> tuple[str, int | None]:
@@ -57,17 +56,6 @@ def check_paths(config: Mapping[str, Any]) -> None:
     for name in config.get("paths", {}):
         spec, _ = path_spec(config["paths"], name)
         path_from_spec(json.loads(spec), f"config paths.{name}")
-
-
-def follow_options(config: Mapping[str, Any], **override: Any) -> dict[str, Any]:
-    """``mgpipe synthesize --follow``'s options: the search settings (config ``follow:``, grid
-    values over it), the footskate cleanup and the transition method, as for a random walk
-    (``synthesis.foot_cleanup``, ``synthesis.transition``)."""
-    out = {k: config["follow"][k] for k in FOLLOW_KEYS}
-    out["foot_cleanup"] = "all" if config["synthesis"]["foot_cleanup"] else "off"
-    out["transition"] = config["synthesis"]["transition"]
-    out.update({k: v for k, v in override.items() if v is not None})
-    return out
 
 
 @dataclass(frozen=True)

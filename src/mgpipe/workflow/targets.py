@@ -5,8 +5,12 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-#: The render stage's figures (results/{ds}/plots/{name}.png).
-PLOTS = ["distances", "graph", "trajectory", "transitions", "clips", "contacts"]
+from ..viz.registry import REGISTRY
+
+#: The render stage's figures (results/{ds}/plots/{name}.png), from the figure registry.
+PLOTS = [f.name for f in REGISTRY]
+#: Figure → its report caption, a file in workflow/report/.
+CAPTIONS = {f.name: f.caption for f in REGISTRY}
 
 
 def render_targets(ds: str) -> list[str]:
