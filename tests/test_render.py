@@ -285,6 +285,43 @@ def test_gif_timing_averages_fps_out(rendered):
     assert abs(total - 10_000) <= 10  # centisecond durations alternate to hit 30 fps
 
 
+def test_no_frame_to_animate_names_the_parameter_and_the_cli_its_flag(fab, tmp_path):
+    from mgpipe.cli.main import build_parser, option_flags
+
+    inp = render.load_inputs(
+        fab["segments"], fab["distances"], fab["graph"], fab["amc"], fab["path"], "t"
+    )
+    with pytest.raises(InputError) as err:
+        render.render_animation(inp, tmp_path / "a.gif", fps_out=30.0, seconds=0.01)
+    assert err.value.param == "seconds" and not (tmp_path / "a.gif").exists()
+    flags = option_flags(build_parser().commands["render"])
+    assert str(err.value.as_option(flags)).startswith("--seconds: expected at least one output")
+
+
+def test_every_registered_figure_has_a_caption_a_function_and_a_target():
+    """The figure registry is the one list: each figure is drawn by render (its function, the
+    render stage's code hash covers its module), asked for by the workflow's targets and
+    captioned in the report, and no caption is left over from a figure that is gone."""
+    from mgpipe.viz.registry import REGISTRY
+    from mgpipe.workflow import codehash
+    from mgpipe.workflow.targets import CAPTIONS, path_targets, render_targets
+
+    reports = Path(__file__).resolve().parents[1] / "workflow" / "report"
+    names = [f.name for f in REGISTRY]
+    assert list(render.FIGURES) == names and len(set(names)) == len(names)
+    render_code = codehash.stage_files("render")
+    for f in REGISTRY:
+        assert render.FIGURES[f.name] is f.load(), f.name
+        assert (reports / f.caption).is_file(), f"{f.name}: no workflow/report/{f.caption}"
+        assert CAPTIONS[f.name] == f.caption
+        assert f"results/d/plots/{f.name}.png" in render_targets("d")
+        assert f"results/d/paths/p/plots/{f.name}.png" in path_targets("d", "p")
+        module = f.function.split(":")[0].removeprefix("mgpipe.").replace(".", "/") + ".py"
+        assert codehash.PACKAGE_ROOT / module in render_code, f"{f.function}: not in the hash"
+    captions = {p.name for p in reports.glob("plot_*.rst")}
+    assert captions == {f.caption for f in REGISTRY}, "captions without a registered figure"
+
+
 def test_short_output_gives_fewer_frames_and_custom_rate(fab, tmp_path):
     assert _cli(fab, tmp_path, "--seconds", "100", "--fps-out", "5") == 0
     n = Image.open(tmp_path / "walk.gif").n_frames

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import WALK
+from conftest import REPO, WALK
 from PIL import Image
 
 from mgpipe.cli.main import main
@@ -24,12 +24,16 @@ from mgpipe.motion.kinematics import motion_positions
 from mgpipe.synth.synthesis import read_path
 from mgpipe.viz.viewer import (
     BLEND_COLOR,
+    DATA_ID,
+    SCENE_ID,
     SKELETON_COLOR,
     build_html,
+    frame_step,
     load_motion,
     read_viewer_data,
     write_viewer,
 )
+from mgpipe.viz.viewer import page as viewer_page
 
 CLIPS = ("16_15", "16_16", "16_21", "16_32")
 FRAMES = 2400  # 20 s at 120 fps
@@ -170,6 +174,58 @@ def test_path_not_matching_the_motion_is_an_input_error(walk, tmp_path):
     assert main(argv + ["--path", str(short), "-o", str(out)]) == 2
     assert main(argv + ["--path", str(walk["path"]), "-o", str(out), "--fps-view", "0"]) == 2
     assert not out.exists() and not list(tmp_path.glob(".v.html.*"))
+
+
+def test_fps_view_error_names_the_parameter_and_the_cli_its_flag():
+    """The library names its parameter (``fps_view``, the argparse dest), so the CLI's
+    translation shows the flag the user typed."""
+    from mgpipe.cli.main import build_parser, option_flags
+
+    with pytest.raises(InputError) as err:
+        frame_step(120.0, 0.0)
+    assert err.value.param == "fps_view"
+    flags = option_flags(build_parser().commands["viewer"])
+    assert str(err.value.as_option(flags)) == "--fps-view: expected a number > 0, found 0"
+
+
+# --------------------------------------------------------------------------------------------
+# the page's files: package data, valid JavaScript
+
+
+def test_page_parts_are_package_data_with_their_tokens():
+    """page.html, viewer.css and player.js are declared package data (a non-editable install has
+    them) and each keeps the tokens the page fills in."""
+    import tomllib
+
+    declared = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))
+    patterns = declared["tool"]["setuptools"]["package-data"]["mgpipe.viz.viewer"]
+    folder = Path(viewer_page.__file__).parent
+    files = sorted(p.name for p in folder.iterdir() if p.is_file() and p.suffix != ".py")
+    assert sorted(viewer_page.ASSETS) == files
+    assert all(any(Path(f).match(pat) for pat in patterns) for f in files), (files, patterns)
+    for name in viewer_page.ASSETS:
+        assert viewer_page.asset(name) == (folder / name).read_text(encoding="utf-8")
+    css, js = viewer_page.viewer_css(), viewer_page.player_js()
+    assert f"#{SCENE_ID} " in css and f"background: {BLEND_COLOR};" in css
+    assert f'getElementById("{DATA_ID}")' in js and "SCENE_ID" not in js
+
+
+def test_player_script_is_valid_javascript(tmp_path):
+    """``node --check`` parses the player as the page embeds it (eslint lints it in .ci/run)."""
+    import shutil
+    import subprocess
+
+    node = shutil.which("node")
+    if node is None:
+        pytest.skip("node is not installed (Debian: apt-get install -y nodejs)")
+    for name, text in [("player.js", viewer_page.asset("player.js")), ("filled.js", None)]:
+        path = tmp_path / name
+        path.write_text(text if text is not None else viewer_page.player_js(), encoding="utf-8")
+        out = subprocess.run([node, "--check", str(path)], capture_output=True, text=True)
+        assert out.returncode == 0, out.stderr
+    broken = tmp_path / "broken.js"
+    broken.write_text(viewer_page.player_js().replace("})();", "}));", 1), encoding="utf-8")
+    assert subprocess.run([node, "--check", str(broken)], capture_output=True).returncode != 0
 
 
 # --------------------------------------------------------------------------------------------

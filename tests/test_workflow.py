@@ -493,6 +493,61 @@ def test_datasets_dir_makes_one_dataset_per_subfolder(tmp_path: Path, mirror: Pa
     assert "fetch_amc" not in jobs
 
 
+def planned_options(workdir: Path, *args: str) -> dict[str, dict[str, str]]:
+    """Stage → output → its options, from the shell commands a dry run plans (``-n -p``): the
+    text between the command and ``--`` without the paths (``-o``, ``--path=``, ``--threads=``)."""
+    proc = snakemake(workdir, "-n", "-p", *args)
+    found: dict[str, dict[str, str]] = {}
+    for line in proc.stdout.splitlines():
+        m = re.search(r" -m mgpipe (\w[\w-]*) -o (\S+) (.*?) -- ", line)
+        if m:
+            kept = [t for t in m[3].split() if not t.startswith(("--path=", "--threads="))]
+            stage = m[1] + (" --follow" if "--follow=" in m[3] else "")
+            found.setdefault(stage, {})[m[2]] = " ".join(kept)
+    return found
+
+
+def test_every_rule_kind_gives_a_stage_the_same_options(tmp_path: Path) -> None:
+    """For the same values, a dataset's rules, a study point's, a path's and a path study
+    point's plan the same options; graph.contact_aware reaches the path studies' graphs too (it
+    once did not)."""
+    cfg = {
+        "datasets": {"w": {"asf": str(WALK / "16.asf"), "amc": [str(WALK / "16_2*.amc")]}},
+        "segment": {"length": 30, "blend": 10},
+        "graph": {"threshold": 4.5, "successor_factor": 6},
+        "synthesis": {"frames": 600, "seed": 2, "foot_cleanup": "seams"},
+        "paths": {"line": {"shape": "line", "size": 4}},
+        "studies": {
+            "s": {
+                "dataset": "w",
+                "grid": {"segment.blend": [10], "graph.threshold": [4.5], "synthesis.seed": [2]},
+            }
+        },
+        "path_studies": {
+            "p": {"dataset": "w", "grid": {"path": ["line"], "follow.horizon": [3]}},
+        },
+    }
+    write_config(tmp_path, cfg)
+    targets = ["results/w.amc", "results/w/paths/line.amc"]
+    targets += ["results/studies/s/summary.tsv", "results/path_studies/p/summary.tsv"]
+    for over in ([], ["--config", "graph={contact_aware: true}"]):
+        found = planned_options(tmp_path, *over, "--", *targets)
+        kinds = {
+            "segment": 3,
+            "distances": 3,
+            "graph": 3,
+            "synthesize": 2,
+            "synthesize --follow": 2,
+        }
+        assert {stage: len(outs) for stage, outs in found.items() if stage in kinds} == kinds
+        for stage in kinds:
+            assert len(set(found[stage].values())) == 1, (stage, found[stage])
+        graph = next(iter(found["graph"].values()))
+        assert graph.startswith("--threshold=4.5 --successor-factor=6 --auto-degree=10")
+        assert graph.endswith("--contact-aware") == bool(over), graph
+        assert "--foot-cleanup=seams" in next(iter(found["synthesize --follow"].values()))
+
+
 def test_study_runs_every_point_and_shares_upstream_stages(built: Path) -> None:
     snakemake(built, "results/studies/blend/summary.tsv")
     study = built / "results/studies/blend"

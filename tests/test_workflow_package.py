@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import json
 import shutil
 from pathlib import Path
 
@@ -13,7 +14,9 @@ from mgpipe.core.errors import InputError
 from mgpipe.workflow.codehash import stage_hash
 from mgpipe.workflow.config import check_config, check_yaml_file, coerce, load_schema, name_pattern
 from mgpipe.workflow.datasets import Datasets
-from mgpipe.workflow.studies import COLUMNS, STAGE_DIRS, load_studies
+from mgpipe.workflow.options import STAGES, follow_spec, opts, point_value, stage_options
+from mgpipe.workflow.paths import PATH_STUDY_PARAMS, load_path_studies
+from mgpipe.workflow.studies import COLUMNS, STAGE_DIRS, STUDY_PARAMS, load_studies
 
 SCHEMA = load_schema(REPO / "workflow/schemas/config.schema.yaml")
 NAME = name_pattern(SCHEMA)
@@ -26,7 +29,7 @@ def base_config(**over) -> dict:
         "fps": 120,
         "segment": {"length": 30, "blend": 10},
         "graph": {"threshold": "auto", "prune": True, "contact_aware": False},
-        "synthesis": {"frames": 2400, "seed": 0, "foot_cleanup": True, "transition": "blend"},
+        "synthesis": {"frames": 2400, "seed": 0, "foot_cleanup": "all", "transition": "blend"},
         "studies": {},
     }
     cfg.update(over)
@@ -86,6 +89,25 @@ def test_a_bad_value_is_named_in_one_line(over: dict, message: str) -> None:
     with pytest.raises(InputError) as err:
         check_config(base_config(**over), SCHEMA)
     assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_foot_cleanup_is_one_word_and_an_unquoted_off_stays_off() -> None:
+    """YAML 1.1 (Snakemake's config files) reads `foot_cleanup: off` and `[all, off]` as false;
+    the enum takes it back as "off". True fits no word of the enum and is refused by name."""
+    cfg = base_config(
+        synthesis={"foot_cleanup": False},
+        studies={"s": {"dataset": "walk", "grid": {"synthesis.foot_cleanup": ["all", False]}}},
+    )
+    check_config(cfg, SCHEMA)
+    assert cfg["synthesis"]["foot_cleanup"] == "off"
+    assert cfg["studies"]["s"]["grid"]["synthesis.foot_cleanup"] == ["all", "off"]
+    for value in ("seams", "off", "all"):
+        cfg = base_config(synthesis={"foot_cleanup": value})
+        check_config(cfg, SCHEMA)
+        assert cfg["synthesis"]["foot_cleanup"] == value
+    for bad in (True, "yes", "none"):
+        with pytest.raises(InputError, match="synthesis.foot_cleanup: .* is not one of"):
+            check_config(base_config(synthesis={"foot_cleanup": bad}), SCHEMA)
 
 
 def test_frames_maximum_is_the_packages() -> None:
@@ -193,9 +215,9 @@ def test_study_points_nest_parameters_in_pipeline_order() -> None:
     assert study.dataset == "walk" and study.varied == ["synthesis_seed", "segment_blend"]
     assert list(study.points.instance_patterns) == [
         "segment_length~30/segment_blend~5/graph_threshold~auto/graph_contact_aware~False/"
-        "synthesis_foot_cleanup~True/synthesis_transition~blend/synthesis_seed~0",
+        "synthesis_foot_cleanup~all/synthesis_transition~blend/synthesis_seed~0",
         "segment_length~30/segment_blend~5/graph_threshold~auto/graph_contact_aware~False/"
-        "synthesis_foot_cleanup~True/synthesis_transition~blend/synthesis_seed~1",
+        "synthesis_foot_cleanup~all/synthesis_transition~blend/synthesis_seed~1",
     ]
     assert STAGE_DIRS["segments"] == "segment_length~{segment_length}/segment_blend~{segment_blend}"
     assert COLUMNS[-1] == "synthesis_seed"
@@ -207,6 +229,121 @@ def test_study_errors() -> None:
         load_studies(base_config(studies=bad), {"walk"})
     with pytest.raises(InputError, match="study 's': dataset 'walk' is not defined"):
         load_studies(base_config(studies=bad), set())
+
+
+# --------------------------------------------------------------------------------------------
+# stage options: one table, the same options from every kind of rule
+
+
+def options_config(**over) -> dict:
+    """A config as the Snakefile sees it (schema defaults filled), with studies over one point."""
+    from snakemake.utils import validate
+
+    cfg = base_config(
+        paths={"f8": {"shape": "figure8", "size": 3, "length": 40, "frames": 720}},
+        distance={"weights": {"lfemur": 2, "rfemur": 2.5}, "keep_radius": 4},
+        **over,
+    )
+    check_config(cfg, SCHEMA)
+    validate(cfg, str(REPO / "workflow/schemas/config.schema.yaml"))
+    at = {k: [cfg[k.split(".")[0]][k.split(".")[1]]] for k in STUDY_PARAMS}
+    cfg["studies"] = {"same": {"dataset": "walk", "grid": at}}
+    path_at = {k: v for k, v in at.items() if k in PATH_STUDY_PARAMS}
+    path_at.update({f"follow.{k}": [cfg["follow"][k]] for k in ("horizon", "commit")})
+    path_at.update({"path": ["f8"], "follow.transition_cost": [cfg["follow"]["transition_cost"]]})
+    cfg["path_studies"] = {"same": {"dataset": "walk", "grid": path_at}}
+    check_config(cfg, SCHEMA)
+    return cfg
+
+
+def wildcards(pattern: str, **more: str) -> dict[str, str]:
+    """A grid point's wildcards as Snakemake gives them: text, from its directory pattern."""
+    return dict(part.split("~", 1) for part in pattern.split("/")) | more
+
+
+def rule_kinds(cfg: dict) -> dict[str, dict[str, dict[str, str]]]:
+    """Stage → rule kind → the wildcards a job of that kind gets (one grid point each)."""
+    study = load_studies(cfg, {"walk"})["same"].points.instance_patterns
+    path_study = load_path_studies(cfg, {"walk"})["same"].points.instance_patterns
+    (point,), (path_point,) = list(study), list(path_study)
+    kinds = {
+        "dataset": {"ds": "walk"},
+        "study": wildcards(point, study="same"),
+        "path study": wildcards(path_point, pstudy="same"),
+    }
+    return {
+        "segment": kinds,
+        "distances": kinds,
+        "graph": kinds,
+        "synthesize": {k: v for k, v in kinds.items() if k != "path study"},
+        "follow": {"path": {"ds": "walk", "path": "f8"}, "path study": kinds["path study"]},
+    }
+
+
+@pytest.mark.parametrize("over", [{}, {"graph": {"contact_aware": True, "threshold": 4.5}}])
+def test_every_rule_kind_gives_a_stage_the_same_options(over: dict) -> None:
+    """For the same values, a dataset's rule, a study point's, a path's and a path study
+    point's get the same options: each stage's options are written once."""
+    cfg = options_config(
+        synthesis={"foot_cleanup": "seams", "seed": 3, "transition": "inertialize"}, **over
+    )
+    kinds = rule_kinds(cfg)
+    assert set(kinds) == set(STAGES)
+    for stage, rules in kinds.items():
+        given = {kind: stage_options(stage, cfg, w) for kind, w in rules.items()}
+        assert len(set(given.values())) == 1, (stage, given)
+    assert "--contact-aware" in stage_options("graph", cfg, kinds["graph"]["path study"]) or not (
+        over
+    )
+    assert stage_options("synthesize", cfg) == (
+        "--frames=2400 --seed=3 --foot-cleanup=seams --transition=inertialize"
+    )
+    assert stage_options("distances", cfg) == (
+        "--metric=joint_angle --weights=lfemur=2,rfemur=2.5 --method=auto --keep-quantile=0.01"
+        " --keep-radius=4"
+    )
+    assert stage_options("follow", cfg, {"path": "f8"}) == (
+        "--frames=720 --horizon=3 --commit=1 --transition-cost=0.01 --tolerance=0.5"
+        " --foot-cleanup=seams --transition=inertialize"
+    )
+
+
+def test_a_grid_point_overrides_what_it_varies_and_nothing_else() -> None:
+    cfg = options_config()
+    point = wildcards(
+        "segment_length~60/segment_blend~5/graph_threshold~8/graph_contact_aware~True/"
+        "synthesis_foot_cleanup~off/synthesis_transition~blend/synthesis_seed~7",
+        study="s",
+        ds="ignored",
+    )
+    assert stage_options("segment", cfg, point) == "--length=60 --blend=5"
+    assert stage_options("graph", cfg, point) == (
+        "--threshold=8 --successor-factor=7 --auto-degree=10 --contact-aware"
+    )
+    assert stage_options("synthesize", cfg, point) == (
+        "--frames=2400 --seed=7 --foot-cleanup=off --transition=blend"
+    )
+    follow = {"path": "f8", "follow_horizon": "1.5", "follow_commit": "1", "path_size": "2"}
+    assert stage_options("follow", cfg, follow).startswith("--frames=720 --horizon=1.5 --commit=1")
+    assert json.loads(follow_spec(cfg, follow))["size"] == 2.0
+    assert json.loads(follow_spec(cfg, {"path": "f8"}))["size"] == 3
+
+
+def test_option_text_keeps_names_and_every_digit() -> None:
+    """Names travel with values (Snakemake's params trigger compares values alone); a float is
+    short where that loses nothing and whole where %g would cut it."""
+    assert opts(length=30, blend=10) != opts(length=10, blend=30)
+    assert opts(a=0.01, b=7.0, c=1e-05, d=True, e=False, f=None) == "--a=0.01 --b=7 --c=1e-05 --d"
+    assert opts(threshold=4.1234567) == "--threshold=4.1234567"  # %g: 4.12346
+    assert opts(title="a b") == "'--title=a b'"
+    assert [point_value(t) for t in ("True", "False", "10", "0.5", "auto", "1e-3")] == [
+        True,
+        False,
+        10,
+        0.5,
+        "auto",
+        0.001,
+    ]
 
 
 # --------------------------------------------------------------------------------------------
@@ -260,6 +397,37 @@ def test_stage_hash_reads_every_import_form(tmp_path: Path) -> None:
         after = stage_hash("gamma", pkg)
         assert after != before, module
         before = after
+
+
+def test_stage_hash_counts_data_files_and_modules_named_in_strings(tmp_path: Path) -> None:
+    """A stage's code includes the files beside its modules (the viewer's page, style and
+    script) and a module a string names as "mgpipe.<module>:<name>" (the figure registry)."""
+    from mgpipe.workflow import codehash
+
+    pkg = _fake_package(tmp_path)
+    before = stage_hash("beta", pkg)
+    (pkg / "page.js").write_text("let a = 1;\n")  # beside other.py, one of beta's modules
+    stage_hash.cache_clear()
+    assert stage_hash("beta", pkg) != before
+    before = stage_hash("beta", pkg)
+    (pkg / "named.py").write_text("X = 1\n")
+    stage_hash.cache_clear()
+    assert stage_hash("beta", pkg) == before  # not imported, not named: not beta's code
+    (pkg / "other.py").write_text('FIGURES = ["mgpipe.named:X"]\n')
+    stage_hash.cache_clear()
+    codehash._scan.cache_clear()  # other.py's imports changed (a plan reads them once)
+    before = stage_hash("beta", pkg)
+    (pkg / "named.py").write_text("X = 2\n")
+    stage_hash.cache_clear()
+    assert stage_hash("beta", pkg) != before
+
+
+def test_real_viewer_stage_counts_its_page_files() -> None:
+    from mgpipe.workflow.codehash import PACKAGE_ROOT, stage_files
+
+    files = {p.relative_to(PACKAGE_ROOT).as_posix() for p in stage_files("viewer")}
+    for name in ("page.html", "viewer.css", "player.js"):
+        assert f"viz/viewer/{name}" in files, name
 
 
 def test_real_stages_have_distinct_code() -> None:

@@ -78,9 +78,9 @@ def _command_module(root: Path, command: str) -> Path:
     raise KeyError(f"no mgpipe subcommand {command!r} in {root / 'cli' / 'commands'}")
 
 
-@functools.cache
-def stage_hash(command: str, root: Path = PACKAGE_ROOT) -> str:
-    """12 hex digits identifying the code ``mgpipe <command>`` runs."""
+def stage_files(command: str, root: Path = PACKAGE_ROOT) -> list[Path]:
+    """The files whose content is the code ``mgpipe <command>`` runs, sorted: its modules and
+    the data files beside them."""
     todo = [_command_module(root, command)]
     seen: dict[Path, None] = {}
     while todo:
@@ -98,7 +98,13 @@ def stage_hash(command: str, root: Path = PACKAGE_ROOT) -> str:
         for f in d.iterdir()
         if f.is_file() and f.suffix not in (".py", ".pyc")
     }
+    return sorted(seen.keys() | data)
+
+
+@functools.cache
+def stage_hash(command: str, root: Path = PACKAGE_ROOT) -> str:
+    """12 hex digits identifying the code ``mgpipe <command>`` runs."""
     h = hashlib.sha256()
-    for path in sorted(seen.keys() | data):
+    for path in stage_files(command, root):
         h.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()[:12]

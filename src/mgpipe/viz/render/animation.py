@@ -307,9 +307,9 @@ def render_animation(
     """
     frames = animation_frames(inp, fps_out, seconds)
     if frames.size == 0:
-        raise InputError.of_option(
-            "--seconds",
-            "expected at least one output frame to animate (--seconds × --fps-out ≥ 1)",
+        raise InputError.of_param(
+            "seconds",
+            "expected at least one output frame to animate (seconds × fps_out ≥ 1)",
             "found none",
         )
     big_size = (size[0] * SUPERSAMPLE, size[1] * SUPERSAMPLE)
