@@ -346,6 +346,31 @@ def test_option_text_keeps_names_and_every_digit() -> None:
     ]
 
 
+def test_the_workflow_doc_names_every_workflow_file() -> None:
+    """docs/workflow.md's file table names every file of the workflow and no file that is gone:
+    Snakefile, config.yaml, everything under workflow/ and the mgpipe.workflow modules."""
+    import re
+
+    text = (REPO / "docs/workflow.md").read_text(encoding="utf-8")
+    table = text[text.index("| file | holds |") :].split("\n\n", 1)[0]
+    named = set()
+    for row in table.splitlines()[2:]:
+        tokens = re.findall(r"`([^`]+)`", row.split("|")[1])
+        folder = str(Path(tokens[0]).parent)
+        named |= {
+            t if "/" in t or t in ("Snakefile", "config.yaml") else f"{folder}/{t}" for t in tokens
+        }
+    files = {"Snakefile", "config.yaml"}
+    files |= {
+        p.relative_to(REPO).as_posix()
+        for root in ("workflow", "src/mgpipe/workflow")
+        for p in (REPO / root).rglob("*")
+        if p.is_file() and "__pycache__" not in p.parts
+    }
+    assert not files - named, f"docs/workflow.md does not name {sorted(files - named)}"
+    assert not named - files, f"docs/workflow.md names files that are gone: {sorted(named - files)}"
+
+
 # --------------------------------------------------------------------------------------------
 # code hash: a new mgpipe reruns exactly the stages whose code changed
 
