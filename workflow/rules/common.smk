@@ -13,20 +13,13 @@ from mgpipe.workflow.config import check_config, check_yaml_file, load_schema, n
 from mgpipe.workflow.datasets import CMU_DIR, Datasets, rule_free_names
 from mgpipe.workflow.interpreter import interpreter
 from mgpipe.workflow.options import follow_spec, opts, stage_options
-from mgpipe.workflow.studies import (
-    STAGE_DIRS,
-    STUDY_PARAMS,
-    check_segment_params,
-    graph_dir,
-    load_studies,
-)
+from mgpipe.workflow.studies import STAGE_DIRS, check_segment_params, graph_dir, load_studies
 from mgpipe.workflow.targets import (
     CAPTIONS,
     PLOTS,
     batch_targets,
     dataset_targets,
     path_targets,
-    render_targets,
 )
 
 SCHEMA_PATH = Path(workflow.basedir) / "workflow/schemas/config.schema.yaml"
