@@ -25,7 +25,7 @@ from common import DATA, best, interleaved  # noqa: E402  (benchmarks/ is on sys
 from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.segments import read_segments, write_segments
-from mgpipe.io.acclaim import write_amc
+from mgpipe.io.amc import write_amc
 from mgpipe.io.store import convert
 from mgpipe.motion.ik import dof_limits
 from mgpipe.synth.footskate import cleanup, walk_labels

@@ -126,7 +126,7 @@ def synthetic_segments(n: int, length: int = 30, blend: int = 10, seed: int = 0)
     asf = DATA / "walker_fwd3" / "walker.ASF"
     if not asf.exists():
         asf = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "tiny.asf"
-    from mgpipe.io.acclaim import parse_asf
+    from mgpipe.io.asf import parse_asf
 
     skel = parse_asf(asf)
     rig = Rig.from_skeleton(skel)

@@ -11,7 +11,8 @@ from pathlib import Path
 
 from common import DATA, best  # noqa: E402  (benchmarks/ is on sys.path when run)
 
-from mgpipe.io.acclaim import parse_amc, parse_amc_baseline, parse_asf
+from mgpipe.io.amc import parse_amc, parse_amc_baseline
+from mgpipe.io.asf import parse_asf
 from mgpipe.io.store import convert
 from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_to_pose
 

@@ -29,7 +29,7 @@ from mgpipe.evaluate.metrics import evaluate
 from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import open_distances, write_distances
 from mgpipe.graph.segments import read_segments, write_segments
-from mgpipe.io.acclaim import parse_asf
+from mgpipe.io.asf import parse_asf
 from mgpipe.io.store import convert
 from mgpipe.motion.mirror import MIRROR_SUFFIX
 from mgpipe.motion.retarget import fit_report

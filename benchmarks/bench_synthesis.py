@@ -6,7 +6,7 @@ Run: python benchmarks/bench_synthesis.py [--frames 100000] [--seed 0]   (needs 
 (b) 100 000 output frames: walk + blend + AMC channels + write            [target < 3 s]
 (c) per-transition cost: align + transform + blend of one Nb window, in isolation, and the
     assembly time per transition of the real walk
-(d) for scale: the same AMC written by ``acclaim.write_amc`` (``%.10g`` per number), and BVH.
+(d) for scale: the same AMC written by ``amc.write_amc`` (``%.10g`` per number), and BVH.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from pathlib import Path
 from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.segments import read_segments, write_segments
-from mgpipe.io.acclaim import write_amc
+from mgpipe.io.amc import write_amc
 from mgpipe.io.bvh import write_bvh
 from mgpipe.io.store import convert
 from mgpipe.motion.blend import align, blend, blend_weights
@@ -132,7 +132,7 @@ def main() -> int:
             repeat=1,
         )
         print(
-            f"(d) acclaim.write_amc (%.10g): {t_slow:6.3f} s  vs fixed-point writer {t_wr:.3f} s "
+            f"(d) amc.write_amc (%.10g): {t_slow:6.3f} s  vs fixed-point writer {t_wr:.3f} s "
             f"({t_slow / t_wr:.1f}×);  BVH write: {t_bvh:.3f} s"
         )
     return 0

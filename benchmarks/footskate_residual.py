@@ -44,7 +44,8 @@ from footskate_table import REPO, build  # noqa: E402
 
 from mgpipe.evaluate.metrics import evaluate, path_contacts  # noqa: E402
 from mgpipe.graph.segments import read_segments  # noqa: E402
-from mgpipe.io.acclaim import parse_amc, parse_asf  # noqa: E402
+from mgpipe.io.amc import parse_amc  # noqa: E402
+from mgpipe.io.asf import parse_asf  # noqa: E402
 from mgpipe.motion.contacts import contact_points  # noqa: E402
 from mgpipe.motion.ik import chain_pose, dof_limits, find_legs, leg_reach, quat_to_matrix  # noqa: E402
 from mgpipe.motion.kinematics import motion_positions  # noqa: E402

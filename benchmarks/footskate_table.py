@@ -38,7 +38,8 @@ from mgpipe.evaluate.metrics import evaluate, path_contacts
 from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import open_distances, write_distances
 from mgpipe.graph.segments import read_segments, write_segments
-from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.amc import parse_amc
+from mgpipe.io.asf import parse_asf
 from mgpipe.io.store import convert
 from mgpipe.motion.contacts import ContactPenalty, window_labels
 from mgpipe.motion.ik import dof_limits, find_legs

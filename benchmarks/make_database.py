@@ -28,7 +28,8 @@ import numpy as np
 from common import DATA
 
 from mgpipe.graph.segments import write_segments
-from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.amc import parse_amc
+from mgpipe.io.asf import parse_asf
 from mgpipe.io.store import write_clip
 from mgpipe.motion.blend import slerp
 from mgpipe.motion.kinematics import Rig, motion_to_pose, pose_to_channels
@@ -70,7 +71,7 @@ def speeds_for(total: int, source_frames: int) -> np.ndarray:
 
 def export_amc(out: Path, speeds: list[str]) -> None:
     """AMC files of the database's clips at ``speeds`` (suffix of their names, e.g. 0.8000)."""
-    from mgpipe.io.acclaim import write_amc
+    from mgpipe.io.amc import write_amc
     from mgpipe.io.store import read_clip
 
     (out / "amc").mkdir(exist_ok=True)

@@ -1249,7 +1249,8 @@ def run_case(case: Case, base: Path, work: Path, k: int) -> list[str] | None:
 
 def fuzz(n: int, verbose: bool) -> dict[str, int]:
     from mgpipe.core.errors import InputError
-    from mgpipe.io.acclaim import parse_amc, parse_asf, parse_asf_text
+    from mgpipe.io.amc import parse_amc
+    from mgpipe.io.asf import parse_asf, parse_asf_text
 
     rng = random.Random(20260611)
     tiny = parse_asf(FIXTURES / "tiny.asf")

@@ -10,7 +10,8 @@ import pytest
 from conftest import FIXTURES
 
 from mgpipe.core.errors import InputError
-from mgpipe.io.acclaim import format_amc, parse_amc, parse_amc_baseline, parse_asf, write_amc
+from mgpipe.io.amc import format_amc, parse_amc, parse_amc_baseline, write_amc
+from mgpipe.io.asf import parse_asf
 
 ASF = (FIXTURES / "tiny.asf").read_text()
 AMC = (FIXTURES / "tiny.amc").read_text()

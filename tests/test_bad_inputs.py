@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from hostile import ERROR_LINE, run
 
-from mgpipe.io.store import FORMAT_VERSION
+from mgpipe.io.h5 import FORMAT_VERSION
 
 MGPIPE = [sys.executable, "-m", "mgpipe.cli.main"]
 SYN = ["synthesize", "graph.graphml", "segments.h5", "-o", "s.amc"]
@@ -310,16 +310,16 @@ def test_an_unexpected_error_is_one_line_and_debug_shows_it(work: Path, monkeypa
 
 
 def test_memory_error_while_reading_an_amc_is_typed(work: Path, capsys, monkeypatch) -> None:
-    import mgpipe.io.acclaim as acclaim
+    import mgpipe.io.amc as amc
 
-    real = acclaim.split_lines
+    real = amc.split_lines
 
     def no_memory(text: str) -> list[str]:
         if text.startswith(":FULLY-SPECIFIED"):  # the AMC, not the ASF
             raise MemoryError
         return real(text)
 
-    monkeypatch.setattr(acclaim, "split_lines", no_memory)
+    monkeypatch.setattr(amc, "split_lines", no_memory)
     assert run(["convert", "tiny.asf", "w1.amc", "-o", "c.h5"]) == 2
     one_error(capsys, "w1.amc: expected an AMC file that fits in memory")
 

@@ -8,7 +8,8 @@ from conftest import dataset_file
 from scipy.spatial.transform import Rotation
 
 from mgpipe.cli.main import main
-from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.amc import parse_amc
+from mgpipe.io.asf import parse_asf
 from mgpipe.io.bvh import read_bvh, write_bvh
 from mgpipe.io.store import convert
 from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_to_pose

@@ -15,7 +15,8 @@ from mgpipe.cli.main import main
 from mgpipe.core.errors import InputError
 from mgpipe.graph.distance import compute_distances, open_distances, parse_weights, root_tilt
 from mgpipe.graph.segments import read_segments, write_segments
-from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.amc import parse_amc
+from mgpipe.io.asf import parse_asf
 from mgpipe.io.store import convert, write_clip
 
 # tiny.asf: root (6 dofs), hip (no dofs), thigh (rx ry rz), shin (rx rz) → 3 bones with dofs.
@@ -348,7 +349,7 @@ def test_segments_cut_and_short_clips(tmp_path):
 
 def test_segments_fingerprint_covers_the_skeleton(tmp_path):
     """The same AMC on another ASF moves differently: its segments must not pass for the same."""
-    from mgpipe.io.acclaim import parse_asf_text
+    from mgpipe.io.asf import parse_asf_text
 
     ch = smooth_channels(60, 15)
     skel, m = tiny_motion(ch)

@@ -11,7 +11,8 @@ from mgpipe.evaluate.metrics import evaluate
 from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.segments import write_segments
-from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.amc import parse_amc
+from mgpipe.io.asf import parse_asf
 from mgpipe.motion.contacts import (
     ContactPenalty,
     ContactRule,

@@ -10,7 +10,8 @@ from conftest import dataset_file, dataset_files
 
 from mgpipe.cli.main import main
 from mgpipe.evaluate.metrics import FEET, evaluate, foot_contact, motion_metrics, path_metrics
-from mgpipe.io.acclaim import parse_amc, parse_asf, write_amc
+from mgpipe.io.amc import parse_amc, write_amc
+from mgpipe.io.asf import parse_asf
 
 FPS = 120.0
 NAMES = ["root", *FEET]

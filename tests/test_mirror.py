@@ -14,7 +14,8 @@ from mgpipe.evaluate.metrics import evaluate, turns
 from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.segments import write_segments
-from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.amc import parse_amc
+from mgpipe.io.asf import parse_asf
 from mgpipe.io.store import convert, read_clip
 from mgpipe.motion.blend import root_facing, root_global
 from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_to_pose

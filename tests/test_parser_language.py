@@ -22,7 +22,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mgpipe.core.errors import InputError
-from mgpipe.io.acclaim import parse_amc, parse_asf, parse_asf_text
+from mgpipe.io.amc import parse_amc
+from mgpipe.io.asf import parse_asf, parse_asf_text
 
 WALK = Path(__file__).resolve().parents[1] / "data" / "walk"
 TINY = parse_asf(FIXTURES / "tiny.asf")

@@ -25,8 +25,10 @@ from mgpipe.core.errors import InputError
 from mgpipe.core.skeleton import Motion
 from mgpipe.evaluate import metrics
 from mgpipe.graph.segments import write_segments
-from mgpipe.io.acclaim import parse_amc, parse_asf, write_amc
-from mgpipe.io.store import FORMAT_VERSION, write_clip
+from mgpipe.io.amc import parse_amc, write_amc
+from mgpipe.io.asf import parse_asf
+from mgpipe.io.h5 import FORMAT_VERSION
+from mgpipe.io.store import write_clip
 from mgpipe.synth.synthesis import PATH_REQUIRED
 from mgpipe.viz import render
 from mgpipe.viz.render import animation, camera, canvas, figures, inputs

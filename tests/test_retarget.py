@@ -12,7 +12,8 @@ from test_mirror import walk_data
 from mgpipe.cli.main import main
 from mgpipe.core.errors import InputError
 from mgpipe.graph.segments import write_segments
-from mgpipe.io.acclaim import parse_amc, parse_asf, parse_asf_text
+from mgpipe.io.amc import parse_amc
+from mgpipe.io.asf import parse_asf, parse_asf_text
 from mgpipe.io.store import convert, read_clip
 from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_to_pose
 from mgpipe.motion.retarget import fit_report, leg_length, plan_retarget, retarget_motion

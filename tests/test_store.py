@@ -13,8 +13,10 @@ import pytest
 from conftest import DATA, FIXTURES, data_path, dataset_files
 
 from mgpipe.cli.main import main
-from mgpipe.io.acclaim import file_sha256, parse_amc, parse_asf, write_amc
+from mgpipe.io.amc import parse_amc, write_amc
+from mgpipe.io.asf import parse_asf
 from mgpipe.io.store import convert, read_clip
+from mgpipe.io.textinput import file_sha256
 
 
 def shared_pairs() -> list[tuple[Path, Path]]:

@@ -18,7 +18,8 @@ from mgpipe.evaluate.metrics import evaluate, motion_metrics
 from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.segments import Segments, write_segments
-from mgpipe.io.acclaim import parse_amc, parse_asf, parse_asf_text
+from mgpipe.io.amc import parse_amc
+from mgpipe.io.asf import parse_asf, parse_asf_text
 from mgpipe.io.bvh import read_bvh
 from mgpipe.io.store import read_clip, write_clip
 from mgpipe.motion.blend import GroundTransform, rot_y
@@ -618,7 +619,7 @@ def test_fixed_point_text_matches_printf(decimals):
 
 
 def test_fast_amc_writer_reads_back_like_write_amc(tmp_path):
-    from mgpipe.io.acclaim import write_amc
+    from mgpipe.io.amc import write_amc
 
     skel = parse_asf(FIXTURES / "tiny.asf")
     m = tiny_walk(skel, 50, 0.3, 0.2)

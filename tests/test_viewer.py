@@ -19,7 +19,7 @@ from PIL import Image
 from mgpipe.cli.main import main
 from mgpipe.core.errors import InputError
 from mgpipe.graph.segments import read_segments
-from mgpipe.io.acclaim import parse_amc
+from mgpipe.io.amc import parse_amc
 from mgpipe.motion.kinematics import motion_positions
 from mgpipe.synth.synthesis import read_path
 from mgpipe.viz.viewer import (

@@ -1,5 +1,6 @@
 """The skeleton and motion of one Acclaim clip, as data: what every reader produces and every
-stage consumes (the ASF/AMC text itself is read and written in ``mgpipe.io.acclaim``)."""
+stage consumes (the ASF/AMC text itself is read in ``mgpipe.io.asf``, read and written in
+``mgpipe.io.amc``)."""
 
 from __future__ import annotations
 

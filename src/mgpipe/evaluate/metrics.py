@@ -45,7 +45,8 @@ from scipy.ndimage import uniform_filter1d
 
 from ..core.errors import InputError
 from ..core.skeleton import Skeleton
-from ..io.acclaim import parse_amc, parse_asf
+from ..io.amc import parse_amc
+from ..io.asf import parse_asf
 from ..io.atomic import write_text
 from ..motion.blend import root_facing, root_global
 from ..motion.contacts import DEFAULT_RULE, clip_contacts, contact_points, walk_contacts

@@ -36,7 +36,7 @@ from scipy.spatial.transform import Rotation
 from ..core.blas import blas_one_thread
 from ..core.errors import InputError
 from ..io.atomic import atomic_path, check_room, deferred_interrupt
-from ..io.store import FORMAT_VERSION, H5Input, open_h5
+from ..io.h5 import FORMAT_VERSION, H5Input, open_h5
 from ..motion.blend import root_facing, rot_y
 from ..motion.kinematics import Rig
 from .segments import Segments

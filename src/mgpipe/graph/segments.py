@@ -15,21 +15,19 @@ import numpy as np
 from ..core.clip import Clip
 from ..core.errors import InputError
 from ..core.skeleton import Motion, Skeleton
-from ..io.acclaim import parse_asf_text
-from ..io.store import (
+from ..io.asf import parse_asf_text
+from ..io.h5 import (
     FORMAT_VERSION,
     checked_fps,
     finite_array,
     open_h5,
-    read_amc_layout,
-    read_clip,
     str_list,
     str_scalar,
     string_array,
-    write_amc_layout,
     write_dataset,
     write_h5,
 )
+from ..io.store import read_amc_layout, read_clip, write_amc_layout
 from ..motion.contacts import DEFAULT_RULE, clip_contacts
 from ..motion.kinematics import Rig
 from ..motion.mirror import MIRROR_SUFFIX, mirror_clip, mirror_plan

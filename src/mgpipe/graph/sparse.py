@@ -36,7 +36,7 @@ from scipy.spatial import cKDTree
 
 from ..core.errors import InputError
 from ..io.atomic import atomic_path
-from ..io.store import H5Input, open_h5, write_dataset
+from ..io.h5 import H5Input, open_h5, write_dataset
 from .distance import (
     DISTANCES_FORMAT,
     DistancePlan,

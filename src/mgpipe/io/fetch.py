@@ -25,8 +25,10 @@ from pathlib import Path
 
 from ..core.errors import InputError
 from ..core.skeleton import Skeleton
-from .acclaim import file_sha256, parse_amc, parse_asf
+from .amc import parse_amc
+from .asf import parse_asf
 from .atomic import atomic_path, check_writable, same_file, write_text
+from .textinput import file_sha256
 
 DEFAULT_MIRROR = "http://mocap.cs.cmu.edu/subjects"
 MANIFEST = "SHA256SUMS"

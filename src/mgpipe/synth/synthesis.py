@@ -30,7 +30,7 @@ from .. import __version__
 from ..core.errors import InputError
 from ..core.skeleton import Motion
 from ..graph.segments import Segments
-from ..io.acclaim import format_amc_frames, format_amc_head
+from ..io.amc import format_amc_frames, format_amc_head
 from ..io.atomic import atomic_path, check_room, disk_full, disk_full_error
 from ..io.graphml import GraphArrays, from_networkx, read_graph_arrays
 from ..motion.blend import TRANSITIONS, GroundTransform, align, blend, blend_weights, inertialize

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..core.errors import InputError
 from ..graph.segments import read_segments
-from ..io.acclaim import parse_amc
+from ..io.amc import parse_amc
 from ..io.atomic import write_text
 from ..motion.kinematics import motion_positions
 from .render import read_path_table

@@ -14,8 +14,10 @@ from pathlib import Path
 from typing import Any
 
 from ..core.errors import InputError
-from ..io.acclaim import amc_first_frame_bones, file_sha256, parse_asf
+from ..io.amc import amc_first_frame_bones
+from ..io.asf import parse_asf
 from ..io.fetch import amc_name, asf_name, subject_id
+from ..io.textinput import file_sha256
 
 CMU_DIR = "resources/cmu"
 #: Characters a clip name (the AMC's stem) may not hold: Snakemake reads braces as wildcards.

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ...io.acclaim import write_amc
+from ...io.amc import write_amc
 from ...io.store import convert, describe, read_clip
 from ..options import positive
 

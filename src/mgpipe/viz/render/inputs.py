@@ -16,7 +16,7 @@ from ...core.errors import InputError
 from ...graph import build as graph_mod
 from ...graph.distance import open_distances, sample_rows
 from ...graph.segments import Segments, read_segments
-from ...io.acclaim import parse_amc
+from ...io.amc import parse_amc
 from ...io.graphml import GraphArrays, read_graph_arrays
 from ...motion.kinematics import motion_positions
 from ...synth.ground_path import GroundPath
