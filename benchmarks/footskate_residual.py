@@ -47,8 +47,9 @@ from mgpipe.graph.segments import read_segments  # noqa: E402
 from mgpipe.io.amc import parse_amc  # noqa: E402
 from mgpipe.io.asf import parse_asf  # noqa: E402
 from mgpipe.motion.contacts import contact_points  # noqa: E402
-from mgpipe.motion.ik import chain_pose, dof_limits, find_legs, leg_reach, quat_to_matrix  # noqa: E402
+from mgpipe.motion.ik import chain_pose, dof_limits, find_legs, leg_reach  # noqa: E402
 from mgpipe.motion.kinematics import motion_positions  # noqa: E402
+from mgpipe.motion.rotations import quat_to_matrix  # noqa: E402
 from mgpipe.synth.footskate import (
     KNEE_SIGMA,
     MAX_LOWER_M,

@@ -31,8 +31,8 @@ from mgpipe.graph.segments import write_segments
 from mgpipe.io.amc import parse_amc
 from mgpipe.io.asf import parse_asf
 from mgpipe.io.store import write_clip
-from mgpipe.motion.blend import slerp
 from mgpipe.motion.kinematics import Rig, motion_to_pose, pose_to_channels
+from mgpipe.motion.rotations import slerp
 
 SOURCES = ("walker_fwd3", "walker_back_side")
 

@@ -14,12 +14,9 @@ from mgpipe.motion.blend import (
     blend_weights,
     decay_quintic,
     inertialize,
-    quat_mul,
-    root_facing,
     root_global,
-    rot_y,
-    slerp,
 )
+from mgpipe.motion.rotations import quat_mul, root_facing, rot_y, slerp
 
 RNG = np.random.default_rng(7)
 
@@ -164,7 +161,7 @@ def test_blend_endpoints_and_root_lerp():
 
 
 def test_root_frame_yaw_matches_scipy():
-    from mgpipe.motion.blend import yaw_in_root_frame
+    from mgpipe.motion.rotations import yaw_in_root_frame
 
     c = Rotation.from_euler("xyz", [10, -20, 30], degrees=True).as_matrix()
     q = yaw_in_root_frame(0.7, c)

@@ -16,7 +16,8 @@ from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.segments import write_segments
 from mgpipe.io.store import convert
-from mgpipe.motion.blend import root_facing, root_global
+from mgpipe.motion.blend import root_global
+from mgpipe.motion.rotations import root_facing
 from mgpipe.synth.follow import FollowParams, plan_follow
 from mgpipe.synth.ground_path import follow_metrics, load_path, path_from_spec, track
 from mgpipe.synth.synthesis import assemble, load_graph, read_path

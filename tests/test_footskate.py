@@ -26,15 +26,9 @@ from mgpipe.motion.contacts import (
     walk_contacts,
     window_labels,
 )
-from mgpipe.motion.ik import (
-    chain_pose,
-    dof_limits,
-    euler_angles,
-    find_legs,
-    quat_to_matrix,
-    solve_leg,
-)
-from mgpipe.motion.kinematics import Rig, euler_matrices, forward_kinematics, motion_to_pose
+from mgpipe.motion.ik import chain_pose, dof_limits, find_legs, solve_leg
+from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_to_pose
+from mgpipe.motion.rotations import euler_angles, euler_matrices, quat_to_matrix
 from mgpipe.synth.footskate import (
     StreamCleanup,
     cleanup,

@@ -14,13 +14,12 @@ from mgpipe.io.asf import parse_asf
 from mgpipe.io.bvh import read_bvh
 from mgpipe.motion.kinematics import (
     Rig,
-    euler_matrices,
     forward_kinematics,
     motion_positions,
     motion_to_pose,
     pose_to_channels,
-    quats_to_angles,
 )
+from mgpipe.motion.rotations import euler_matrices, quats_to_angles
 
 # ASF bone whose END equals the BVH joint's position (docs/design.md §4).
 BVH_PAIRS = {

@@ -17,7 +17,7 @@ from mgpipe.graph.segments import write_segments
 from mgpipe.io.amc import parse_amc
 from mgpipe.io.asf import parse_asf
 from mgpipe.io.store import convert, read_clip
-from mgpipe.motion.blend import root_facing, root_global
+from mgpipe.motion.blend import root_global
 from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_to_pose
 from mgpipe.motion.mirror import (
     MIRROR_SUFFIX,
@@ -29,6 +29,7 @@ from mgpipe.motion.mirror import (
     partner_names,
     skeleton_asymmetry,
 )
+from mgpipe.motion.rotations import root_facing
 from mgpipe.synth.synthesis import load_graph, read_path, synthesize, write_outputs
 from mgpipe.viz.render import read_path_table
 

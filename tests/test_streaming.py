@@ -16,7 +16,7 @@ import pytest
 from hostile import ERROR_LINE, build_tiny_pipeline, run
 
 from mgpipe.graph.segments import read_segments
-from mgpipe.motion.kinematics import Unwrap
+from mgpipe.motion.rotations import Unwrap
 from mgpipe.synth import synthesis
 from mgpipe.synth.synthesis import (
     MAX_FRAMES,

@@ -22,8 +22,9 @@ from mgpipe.io.amc import parse_amc
 from mgpipe.io.asf import parse_asf, parse_asf_text
 from mgpipe.io.bvh import read_bvh
 from mgpipe.io.store import read_clip, write_clip
-from mgpipe.motion.blend import GroundTransform, rot_y
+from mgpipe.motion.blend import GroundTransform
 from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_positions, pose_to_channels
+from mgpipe.motion.rotations import rot_y
 from mgpipe.synth.synthesis import (
     assemble,
     load_graph,

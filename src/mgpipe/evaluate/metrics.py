@@ -48,10 +48,11 @@ from ..core.skeleton import Skeleton
 from ..io.amc import parse_amc
 from ..io.asf import parse_asf
 from ..io.atomic import write_text
-from ..motion.blend import root_facing, root_global
+from ..motion.blend import root_global
 from ..motion.contacts import DEFAULT_RULE, clip_contacts, contact_points, walk_contacts
 from ..motion.kinematics import Rig, forward_kinematics, motion_to_pose
 from ..motion.mirror import MIRROR_SUFFIX
+from ..motion.rotations import root_facing
 
 FEET = ("lfoot", "rfoot")
 CONTACT_MARGIN_M = 0.02

@@ -37,8 +37,8 @@ from ..core.blas import blas_one_thread
 from ..core.errors import InputError
 from ..io.atomic import atomic_path, check_room, deferred_interrupt
 from ..io.h5 import FORMAT_VERSION, H5Input, open_h5
-from ..motion.blend import root_facing, rot_y
 from ..motion.kinematics import Rig
+from ..motion.rotations import root_facing, rot_y
 from .segments import Segments
 
 DISTANCES_FORMAT = "mgpipe-distances"

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .kinematics import axis_rotation
+from .rotations import quat_mul, root_facing, slerp, yaw_in_root_frame
 
 
 def blend_weights(nb: int) -> np.ndarray:
@@ -32,71 +32,9 @@ def blend_weights(nb: int) -> np.ndarray:
     return w
 
 
-def rot_y(theta: np.ndarray | float) -> np.ndarray:
-    """(…,3,3) rotations by ``theta`` radians about +Y (maps +Z towards +X)."""
-    return axis_rotation("y", theta)
-
-
 def root_global(root_local: np.ndarray, c_root: np.ndarray) -> np.ndarray:
     """Root local quaternions (…,4) → global rotation matrices ``C · M · Cᵀ`` (…,3,3)."""
     return c_root @ Rotation.from_quat(root_local).as_matrix() @ c_root.T
-
-
-def yaw_in_root_frame(angle: float, c_root: np.ndarray) -> np.ndarray:
-    """Quaternion of ``Cᵀ · R_y(angle) · C``: the same turn about the world's Y axis seen in the
-    root's axis frame, i.e. about ``Cᵀ ŷ`` (so ``G' = R_y G`` ⇔ ``M' = q ⊗ M``)."""
-    axis = c_root.T @ np.array([0.0, 1.0, 0.0])
-    return np.append(np.sin(angle / 2) * axis, np.cos(angle / 2))
-
-
-def root_facing(g_root: np.ndarray) -> np.ndarray:
-    """Facing about Y of global root rotations (…,3,3): ``θ = atan2(R[0,2], R[2,2])``."""
-    return np.arctan2(g_root[..., 0, 2], g_root[..., 2, 2])
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of ``xyzw`` quaternions, broadcast over leading axes (``a`` applied
-    last).
-
-    Hand-written: scipy 1.17 ``Rotation`` composition, 300 quaternions: 650 µs vs 105 µs here.
-    """
-    ax, ay, az, aw = np.moveaxis(a, -1, 0)
-    bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ],
-        axis=-1,
-    )
-
-
-def slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Spherical interpolation of unit quaternions, vectorised over any leading axes.
-
-    ``q`` and ``−q`` are the same rotation, so ``q1`` is flipped onto ``q0``'s hemisphere first
-    (shortest arc). Nearly equal rotations fall back to a normalised lerp (no 0/0).
-    ``t`` broadcasts against ``q0[..., 0]``.
-
-    Hand-written: scipy 1.17 (``r0 * Rotation.from_rotvec(rel.as_rotvec() * t)``, as ``Slerp``):
-    1.65 ms vs 0.15 ms per 10×31 blend window; 100k-frame assembly 2.2 s vs 0.83 s.
-    """
-    q0 = np.asarray(q0, dtype=float)
-    q1 = np.asarray(q1, dtype=float)
-    t = np.asarray(t, dtype=float)
-    dot = np.sum(q0 * q1, axis=-1)
-    q1 = np.where((dot < 0)[..., None], -q1, q1)
-    dot = np.clip(np.abs(dot), 0.0, 1.0)
-    omega = np.arccos(dot)
-    so = np.sin(omega)
-    tiny = so < 1e-9
-    safe = np.where(tiny, 1.0, so)
-    s0 = np.where(tiny, 1.0 - t, np.sin((1.0 - t) * omega) / safe)
-    s1 = np.where(tiny, t, np.sin(t * omega) / safe)
-    out = s0[..., None] * q0 + s1[..., None] * q1
-    return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 
 @dataclass(frozen=True)

@@ -29,13 +29,25 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.skeleton import Skeleton
-from .kinematics import Rig, euler_matrices, full_sequence
+from .kinematics import Rig
+from .rotations import (
+    AXIS_INDEX,
+    euler_angles,
+    euler_matrices,
+    in_rest_axes,
+    post_turn,
+    quat_to_matrix,
+    rotate,
+    rotation_between,
+    turn,
+    unit,
+    wrap_angle,
+)
 
 MIN_BEND = np.radians(2.0)  # the knee is never straighter than this (or the source frame)
 SOFT_BAND = np.radians(10.0)  # extension is eased over this band above MIN_BEND
 LIMIT_BAND = np.radians(5.0)  # dofs saturate softly over this band inside their limits
 MAX_HOLD_BEND = np.radians(10.0)  # largest extra knee bend that holds an ankle up to its target
-_E = {"x": 0, "y": 1, "z": 2}
 
 
 @dataclass(frozen=True)
@@ -88,40 +100,6 @@ def dof_limits(skel: Skeleton, rig: Rig) -> list[np.ndarray]:
     return out
 
 
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """``xyzw`` quaternions (…,4) → (…,3,3)."""
-    x, y, z, w = (q[..., i] for i in range(4))
-    out = np.empty(q.shape[:-1] + (3, 3))
-    xx, yy, zz = x * x, y * y, z * z
-    xy, xz, yz = x * y, x * z, y * z
-    wx, wy, wz = w * x, w * y, w * z
-    out[..., 0, 0] = 1 - 2 * (yy + zz)
-    out[..., 0, 1] = 2 * (xy - wz)
-    out[..., 0, 2] = 2 * (xz + wy)
-    out[..., 1, 0] = 2 * (xy + wz)
-    out[..., 1, 1] = 1 - 2 * (xx + zz)
-    out[..., 1, 2] = 2 * (yz - wx)
-    out[..., 2, 0] = 2 * (xz - wy)
-    out[..., 2, 1] = 2 * (yz + wx)
-    out[..., 2, 2] = 1 - 2 * (xx + yy)
-    return out
-
-
-def in_rest_axes(c: np.ndarray, m: np.ndarray) -> np.ndarray:
-    """``C·M·Cᵀ`` over (K,3,3) for one constant ``C`` (a bone's ASF axes): its local rotation
-    in the parent's rest frame. ``M·Cᵀ`` as one (3K,3)·(3,3) product: 2.3× faster than the two
-    batched products (one BLAS thread, 7,000 frames)."""
-    if np.array_equal(c, np.eye(3)):
-        return m
-    return np.matmul(c, (m.reshape(-1, 3) @ c.T).reshape(m.shape))
-
-
-def rotate(g: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``G·v`` for rotations (K,3,3) and one vector (3,) (as one matrix–vector product: 2.6–5×
-    faster than ``einsum``)."""
-    return g.reshape(-1, 3) @ v if g.ndim == 2 else (g.reshape(-1, 3) @ v).reshape(g.shape[:-1])
-
-
 def chain_pose(
     rig: Rig, leg: Leg, root_t: np.ndarray, m: dict[int, np.ndarray]
 ) -> dict[str, np.ndarray]:
@@ -166,76 +144,8 @@ def leg_matrices(rig: Rig, leg: Leg, local_rotations) -> dict[int, np.ndarray]:
 
 def _axis(name: str) -> np.ndarray:
     e = np.zeros(3)
-    e[_E[name]] = 1.0
+    e[AXIS_INDEX[name]] = 1.0
     return e
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return v / np.where(n > 0, n, 1.0)
-
-
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return (a + np.pi) % (2 * np.pi) - np.pi
-
-
-def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(K,3,3) smallest rotations taking unit vectors ``a`` onto ``b`` (never antiparallel here:
-    corrections are small): ``I + [v]× + (v vᵀ − |v|² I)/(1 + c)`` with ``v = a × b``."""
-    v = np.cross(a, b)
-    f = 1.0 / np.maximum(1.0 + np.sum(a * b, axis=-1), 1e-12)
-    out = v[..., :, None] * (v * f[..., None])[..., None, :]
-    diag = 1.0 - np.sum(v * v, axis=-1) * f
-    for i in range(3):
-        out[..., i, i] += diag
-    out[..., 0, 1] -= v[..., 2]
-    out[..., 0, 2] += v[..., 1]
-    out[..., 1, 0] += v[..., 2]
-    out[..., 1, 2] -= v[..., 0]
-    out[..., 2, 0] -= v[..., 1]
-    out[..., 2, 1] += v[..., 0]
-    return out
-
-
-def euler_angles(m: np.ndarray, seq: str) -> np.ndarray:
-    """(K,3,3) → (K, len(seq)) extrinsic angles for ``seq`` (``M = R_last ⋯ R_first``); for 1 or 2
-    axes the missing ones are assumed zero and sit where ``kinematics.quats_to_angles`` puts them.
-    Closed form (Tait–Bryan, any axis order): 10× faster than going through scipy's
-    ``Rotation.from_matrix`` (which re-orthonormalises every matrix) on 100 000 frames."""
-    full, take = full_sequence(seq)
-    i, j, k = (_E[c] for c in full)
-    s = 1.0 if (i, j, k) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0
-    out = np.stack(
-        [
-            np.arctan2(s * m[:, k, j], m[:, k, k]),
-            np.arcsin(np.clip(-s * m[:, k, i], -1.0, 1.0)),
-            np.arctan2(s * m[:, j, i], m[:, i, i]),
-        ],
-        axis=1,
-    )
-    return out[:, take]
-
-
-def euler_quats(seq: str, angles: np.ndarray) -> np.ndarray:
-    """``xyzw`` quaternions (K,4) of extrinsic rotations ``seq`` (first axis first), exactly the
-    matrices ``kinematics.euler_matrices`` builds (a product of axis half-angle quaternions,
-    each applied as its two-term Hamilton product)."""
-    q = np.zeros((angles.shape[0], 4))
-    q[:, 3] = 1.0
-    for n, axis in enumerate(seq):
-        s, c = np.sin(0.5 * angles[:, n]), np.cos(0.5 * angles[:, n])
-        i = _E[axis]
-        j, k = (i + 1) % 3, (i + 2) % 3
-        if n == 0:
-            q[:, i], q[:, 3] = s, c
-            continue
-        r = np.empty_like(q)
-        r[:, i] = c * q[:, i] + s * q[:, 3]
-        r[:, j] = c * q[:, j] - s * q[:, k]
-        r[:, k] = c * q[:, k] + s * q[:, j]
-        r[:, 3] = c * q[:, 3] - s * q[:, i]
-        q = r
-    return q
 
 
 def _clamp(angles: np.ndarray, src: np.ndarray, lim: np.ndarray) -> np.ndarray:
@@ -243,7 +153,7 @@ def _clamp(angles: np.ndarray, src: np.ndarray, lim: np.ndarray) -> np.ndarray:
     branch). Soft: within ``LIMIT_BAND`` of a bound values saturate along a tanh (slope 1 at the
     join), so a solution that runs into a limit bends away smoothly instead of with a kink.
     (Only the values past a soft zone's start are computed: most are inside.)"""
-    angles = src + _wrap(angles - src)
+    angles = src + wrap_angle(angles - src)
     lo = np.minimum(lim[:, 0], src)
     hi = np.maximum(lim[:, 1], src)
     # the soft zones never reach past the source value (the source pose maps to itself)
@@ -314,7 +224,7 @@ def _knee_terms(rig: Rig, leg: Leg, m_tibia: np.ndarray, r_rel: np.ndarray | Non
     f, t = rig.offsets[leg.femur], rig.offsets[leg.tibia]
     c_t = rig.axes[leg.tibia]
     e = np.zeros(3)
-    e[_E[rig.rot_dofs[leg.tibia][0]]] = 1.0
+    e[AXIS_INDEX[rig.rot_dofs[leg.tibia][0]]] = 1.0
     a = c_t @ e  # the hinge axis in the femur's frame (rest coordinates)
     if r_rel is None:
         r_rel = in_rest_axes(c_t, m_tibia)
@@ -373,11 +283,11 @@ def solve_leg(
     ang_src = euler_angles(m[leg.tibia], seq_t)
     side = _bend_side(phi, ang_src, seq_t, limits[leg.tibia])
     delta = phi + side * psi
-    delta = _wrap(delta)
+    delta = wrap_angle(delta)
     if knee_filter is not None:
         delta = knee_filter(delta)
     # tibia: M' = M · R_e(Δ), clamped (1-dof: the angle itself)
-    m_t = _post_turn(m[leg.tibia], _E[seq_t[0]], delta)
+    m_t = post_turn(m[leg.tibia], AXIS_INDEX[seq_t[0]], delta)
     ang = _clamp(euler_angles(m_t, seq_t), ang_src, limits[leg.tibia])
     m_t = euler_matrices(seq_t, ang)
     ang_t = ang
@@ -385,7 +295,7 @@ def solve_leg(
     # femur: swing the hip → ankle vector onto the target
     g_f = pose["g_femur"]
     u = np.einsum("kij,kj->ki", g_f, f + rotate(r_rel, t))
-    g_f = rotation_between(_unit(u), _unit(w)) @ g_f
+    g_f = rotation_between(unit(u), unit(w)) @ g_f
     c_f = rig.axes[leg.femur]
     m_f = in_rest_axes(c_f.T, np.swapaxes(g_hip, -1, -2) @ g_f)
     seq_f = rig.rot_dofs[leg.femur]
@@ -407,14 +317,14 @@ def solve_leg(
         if knee_filter is not None:  # smooth in time like the knee itself (no single-frame bend)
             hold = knee_filter(hold)
         bent = np.abs(hold) > 1e-12
-        m_new = _post_turn(m_t[bent], _E[seq_t[0]], hold[bent])
+        m_new = post_turn(m_t[bent], AXIS_INDEX[seq_t[0]], hold[bent])
         ang_t[bent] = _clamp(euler_angles(m_new, seq_t), ang_t[bent], limits[leg.tibia])
         m_t = euler_matrices(seq_t, ang_t)
         r_rel = in_rest_axes(c_t, m_t)
         g_t = g_f @ r_rel
         ankle = knee + rotate(g_t, t)
     miss = np.linalg.norm(ankle - ankle_target, axis=-1)
-    direction = _unit(ball_target - ankle_target)
+    direction = unit(ball_target - ankle_target)
     if toe_floor is not None:  # pitch the foot up where it would put a planted toe underground
         ell = float(np.linalg.norm(rig.offsets[leg.foot]))
         low = ankle[:, 1] + ell * direction[:, 1] < toe_floor
@@ -452,7 +362,7 @@ def _knee_for_height(
     rho = np.maximum(np.hypot(alpha, beta), 1e-12)
     phi = np.arctan2(beta, alpha)
     acs = np.arccos(np.clip((target_y - knee_y - c) / rho, -1.0, 1.0))
-    cand = _wrap(np.stack([phi + acs, phi - acs], axis=1))
+    cand = wrap_angle(np.stack([phi + acs, phi - acs], axis=1))
     bends = cand * side[:, None] >= 0
     cost = np.where(bends, np.abs(cand), np.abs(cand) + 10.0)
     delta = cand[np.arange(cand.shape[0]), np.argmin(cost, axis=1)]
@@ -470,15 +380,15 @@ def _foot(
     """Foot dof angles (K, dofs) pointing the foot bone along ``direction`` (world, K×3)."""
     c = rig.axes[leg.foot]
     seq = rig.rot_dofs[leg.foot]
-    u = _unit(c.T @ rig.offsets[leg.foot])  # the bone in its axis frame
-    v = _unit(np.einsum("klj,kl->kj", g_tibia, direction) @ c)  # Cᵀ G_tibiaᵀ d
+    u = unit(c.T @ rig.offsets[leg.foot])  # the bone in its axis frame
+    v = unit(np.einsum("klj,kl->kj", g_tibia, direction) @ c)  # Cᵀ G_tibiaᵀ d
     src = euler_angles(m_src, seq)
     if len(seq) == 3:  # smallest swing of the current foot onto the direction
         cur = np.einsum("kij,j->ki", m_src, u)
-        m = rotation_between(_unit(cur), v) @ m_src
+        m = rotation_between(unit(cur), v) @ m_src
         return _clamp(euler_angles(m, seq), src, lim)
     ea, eb = np.zeros(3), np.zeros(3)
-    ea[_E[seq[0]]], eb[_E[seq[1]]] = 1.0, 1.0
+    ea[AXIS_INDEX[seq[0]]], eb[AXIS_INDEX[seq[1]]] = 1.0, 1.0
     # M = R_b(β) R_a(α), M u = v. R_a keeps the a-component, so (R_b(−β) v)·a = u·a:
     # P cos β + Q sin β = u_a with P = a·v, Q = −a·(b × v) (a ⟂ b).
     p = v @ ea
@@ -487,31 +397,11 @@ def _foot(
     gam = np.arctan2(q, p)
     acs = np.arccos(np.clip((u @ ea) / r, -1.0, 1.0))
     b1, b2 = gam + acs, gam - acs
-    beta = np.where(np.abs(_wrap(b1 - src[:, 1])) <= np.abs(_wrap(b2 - src[:, 1])), b1, b2)
-    wv = _turn(v, _E[seq[1]], -beta)
+    beta = np.where(
+        np.abs(wrap_angle(b1 - src[:, 1])) <= np.abs(wrap_angle(b2 - src[:, 1])), b1, b2
+    )
+    wv = turn(v, AXIS_INDEX[seq[1]], -beta)
     u_perp = u - ea * (u @ ea)
     w_perp = wv - ea[None] * (wv @ ea)[:, None]
     alpha = np.arctan2(np.cross(u_perp[None], w_perp) @ ea, w_perp @ u_perp)
     return _clamp(np.stack([alpha, beta], axis=1), src, lim)
-
-
-def _turn(v: np.ndarray, axis: int, angle: np.ndarray) -> np.ndarray:
-    """Vectors (K,3) turned by ``angle`` (K,) about a principal axis: ``axis_rotation`` applied
-    without building the (K,3,3) matrices."""
-    c, s = np.cos(angle), np.sin(angle)
-    a, b = (axis + 1) % 3, (axis + 2) % 3
-    out = v.copy()
-    out[:, a] = c * v[:, a] - s * v[:, b]
-    out[:, b] = s * v[:, a] + c * v[:, b]
-    return out
-
-
-def _post_turn(m: np.ndarray, axis: int, angle: np.ndarray) -> np.ndarray:
-    """``M · axis_rotation(axis, angle)`` for (K,3,3) and (K,) without the product (two columns
-    mix)."""
-    c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
-    a, b = (axis + 1) % 3, (axis + 2) % 3
-    out = m.copy()
-    out[:, :, a] = c * m[:, :, a] + s * m[:, :, b]
-    out[:, :, b] = c * m[:, :, b] - s * m[:, :, a]
-    return out

@@ -15,8 +15,7 @@ from scipy.spatial.transform import Rotation
 
 from ..core.errors import InputError
 from ..core.skeleton import ROOT, Motion, Skeleton
-
-_OTHER = {"x": "yz", "y": "xz", "z": "xy"}
+from .rotations import Unwrap, euler_matrices, quats_to_angles
 
 
 @dataclass(frozen=True)
@@ -60,30 +59,6 @@ class Rig:
     @property
     def n_joints(self) -> int:
         return len(self.names)
-
-
-def axis_rotation(axis: str, angles: np.ndarray | float) -> np.ndarray:
-    """(…,3,3) rotations about one principal axis (right-handed), angles in radians."""
-    angles = np.asarray(angles, dtype=float)
-    c, s = np.cos(angles), np.sin(angles)
-    out = np.zeros(angles.shape + (3, 3))
-    i = "xyz".index(axis)
-    a, b = (i + 1) % 3, (i + 2) % 3
-    out[..., i, i] = 1.0
-    out[..., a, a] = c
-    out[..., b, b] = c
-    out[..., b, a] = s
-    out[..., a, b] = -s
-    return out
-
-
-def euler_matrices(seq: str, angles: np.ndarray) -> np.ndarray:
-    """Extrinsic rotations in ``seq`` order (first axis applied first), angles (F, len(seq)) in
-    radians."""
-    m = axis_rotation(seq[0], angles[:, 0])
-    for k in range(1, len(seq)):
-        m = axis_rotation(seq[k], angles[:, k]) @ m
-    return m
 
 
 def motion_to_pose(
@@ -190,58 +165,3 @@ def pose_to_channels(
         for a, col in zip(seq, angles.T):
             out[:, cols[(name, "r" + a)]] = col
     return out
-
-
-class Unwrap:
-    """``np.unwrap(p, axis=0)`` fed in consecutive chunks along axis 0, bit for bit the same as
-    one call on the whole (numpy's steps, with the last raw value and the running correction
-    carried; the running sum stays sequential, as numpy's ``cumsum`` is)."""
-
-    def __init__(self) -> None:
-        self.last: np.ndarray | None = None  # last raw value of the previous chunk
-        self.correction: np.ndarray | None = None  # cumulative correction at that value
-
-    def __call__(self, p: np.ndarray) -> np.ndarray:
-        p = np.asarray(p, dtype=float)
-        if p.shape[0] == 0:
-            return p.copy()
-        full = p if self.last is None else np.concatenate([self.last[None], p])
-        dd = np.diff(full, axis=0)
-        ddmod = np.mod(dd - -np.pi, 2 * np.pi) + -np.pi
-        np.copyto(ddmod, np.pi, where=(ddmod == -np.pi) & (dd > 0))
-        ph = ddmod - dd
-        np.copyto(ph, 0, where=abs(dd) < np.pi)
-        up = np.array(p, copy=True)
-        if self.last is None:
-            c = ph.cumsum(axis=0)
-            up[1:] = p[1:] + c
-            self.correction = c[-1] if c.shape[0] else np.zeros(p.shape[1:])
-        else:
-            c = np.concatenate([self.correction[None], ph]).cumsum(axis=0)[1:]
-            up[:] = p + c
-            self.correction = c[-1]
-        self.last = p[-1].copy()
-        return up
-
-
-def full_sequence(seq: str) -> tuple[str, list[int]]:
-    """A 1–3 axis dof sequence as three Euler axes (missing ones inserted where they read as zero)
-    and which of the three angles the dofs are."""
-    if len(seq) == 3:
-        return seq, [0, 1, 2]
-    if len(seq) == 2:
-        missing = ({"x", "y", "z"} - set(seq)).pop()
-        return seq[0] + missing + seq[1], [0, 2]
-    return seq + _OTHER[seq], [0]
-
-
-def quats_to_angles(
-    quats: np.ndarray, seq: str, degrees: bool = True, unwrap: Unwrap | None = None
-) -> np.ndarray:
-    """Quaternions (F,4) → angles (F, len(seq)) for an extrinsic dof sequence of 1–3 axes,
-    unwrapped over frames (``unwrap``: carried state, for consecutive chunks of one motion)."""
-    full, take = full_sequence(seq)
-    rot = Rotation.from_quat(quats)
-    ang = rot.as_euler(full, degrees=False)[:, take]
-    ang = (unwrap or Unwrap())(ang)
-    return np.degrees(ang) if degrees else ang

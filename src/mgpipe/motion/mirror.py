@@ -29,7 +29,8 @@ from scipy.spatial.transform import Rotation
 from ..core.clip import Clip
 from ..core.errors import InputError
 from ..core.skeleton import ROOT, Skeleton
-from .kinematics import Rig, forward_kinematics, pose_to_channels, quats_to_angles
+from .kinematics import Rig, forward_kinematics, pose_to_channels
+from .rotations import quats_to_angles
 
 MIRROR_SUFFIX = "~mirror"
 SNAP_DEG = 0.01  # hip axis this close to a coordinate axis ⇒ that axis (exact dof mapping)

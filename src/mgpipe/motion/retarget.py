@@ -25,7 +25,7 @@ from scipy.spatial.transform import Rotation
 
 from ..core.errors import InputError
 from ..core.skeleton import ROOT, Motion, Skeleton
-from .kinematics import euler_matrices, quats_to_angles
+from .rotations import euler_matrices, quats_to_angles
 
 LEG_BONES = (("lfemur", "ltibia"), ("rfemur", "rtibia"))
 AXIS_TOLERANCE_DEG = 1e-9  # axes closer than this (as rotations) play directly

@@ -28,7 +28,8 @@ from scipy.ndimage import uniform_filter1d
 
 from ..core.errors import InputError
 from ..graph.segments import Segments
-from ..motion.blend import GroundTransform, root_facing, root_global
+from ..motion.blend import GroundTransform, root_global
+from ..motion.rotations import root_facing
 from .ground_path import GroundPath, median_speed, project, track
 from .synthesis import Walk, WalkGraph
 

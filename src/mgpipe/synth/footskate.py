@@ -31,18 +31,9 @@ from scipy.ndimage import gaussian_filter1d
 
 from ..core.blas import blas_one_thread
 from ..motion.contacts import clip_contacts, paint, runs, tidy, walk_contacts
-from ..motion.ik import (
-    Leg,
-    chain_pose,
-    euler_angles,
-    euler_quats,
-    find_legs,
-    leg_matrices,
-    leg_reach,
-    quat_to_matrix,
-    solve_leg,
-)
+from ..motion.ik import Leg, chain_pose, find_legs, leg_matrices, leg_reach, solve_leg
 from ..motion.kinematics import Rig
+from ..motion.rotations import euler_angles, euler_quats, quat_to_matrix
 
 SCOPES = ("seams", "all")
 EASE_SECONDS = 0.1  # ease in before and out after a contact …

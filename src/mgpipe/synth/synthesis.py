@@ -34,7 +34,8 @@ from ..io.amc import format_amc_frames, format_amc_head
 from ..io.atomic import atomic_path, check_room, disk_full, disk_full_error
 from ..io.graphml import GraphArrays, from_networkx, read_graph_arrays
 from ..motion.blend import TRANSITIONS, GroundTransform, align, blend, blend_weights, inertialize
-from ..motion.kinematics import Rig, Unwrap, pose_to_channels, quats_to_angles
+from ..motion.kinematics import Rig, pose_to_channels
+from ..motion.rotations import Unwrap, quats_to_angles
 
 PATH_COLUMNS = (
     "step",
