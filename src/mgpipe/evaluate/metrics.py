@@ -224,7 +224,7 @@ def evaluate(
     """
     from ..core.checks import check_positive
 
-    fps = check_positive(fps, "--fps")
+    fps = check_positive(fps, "fps")
     skel = parse_asf(asf)
     rig = Rig.from_skeleton(skel)
     mpu = skel.meters_per_unit

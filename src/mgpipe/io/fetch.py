@@ -39,7 +39,7 @@ def subject_id(subject: int | str) -> str:
     """CMU subject folder name: at least two digits ('7' → '07', '127' stays)."""
     s = str(subject).strip()
     if not s.isdigit():
-        raise InputError.of_option(
+        raise InputError.of_param(
             "subject", "expected a CMU subject number (e.g. 16)", f"found {s!r}"
         )
     return f"{int(s):02d}"
@@ -54,9 +54,7 @@ def amc_name(subject: int | str, trial: int | str) -> str:
     s = subject_id(subject)
     t = str(trial).strip()
     if not t.isdigit():
-        raise InputError.of_option(
-            "trials", "expected a CMU trial number (e.g. 15)", f"found {t!r}"
-        )
+        raise InputError.of_param("trials", "expected a CMU trial number (e.g. 15)", f"found {t!r}")
     return f"{s}/{s}_{int(t):02d}.amc"
 
 

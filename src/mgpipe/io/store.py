@@ -82,7 +82,7 @@ def write_clip(
     ``recorded_on``: the ASF the AMC was captured on when ``motion`` was retargeted onto
     ``skeleton`` (``mgpipe.motion.retarget``); default ``skeleton`` itself.
     """
-    fps = check_positive(fps, "--fps")
+    fps = check_positive(fps, "fps")
     recorded_on = recorded_on or skeleton
     rig = Rig.from_skeleton(skeleton)
     root_t, local_m = motion_to_pose(skeleton, motion, rig, as_matrix=True)

@@ -80,8 +80,8 @@ def sagittal_normal(rig: Rig) -> tuple[np.ndarray, float, bool]:
         if rig.names[j][0] == "l" and partner[j] != rig.names[j]
     ]
     if not pairs:
-        raise InputError.of_option(
-            "--mirror", "expected left/right bones named l*/r* to mirror", "found none"
+        raise InputError.of_param(
+            "mirror", "expected left/right bones named l*/r* to mirror", "found none"
         )
     under_root = [p for p in pairs if rig.parents[p[0]] == 0]
     left, right = (under_root or pairs)[0]
@@ -90,8 +90,8 @@ def sagittal_normal(rig: Rig) -> tuple[np.ndarray, float, bool]:
     axis[1] = 0.0
     norm = np.linalg.norm(axis)
     if norm < 1e-9:
-        raise InputError.of_option(
-            "--mirror",
+        raise InputError.of_param(
+            "mirror",
             f"expected {rig.names[left]!r} and {rig.names[right]!r} apart in the rest pose",
             "found them at the same ground point",
         )
@@ -113,8 +113,8 @@ def mirror_plan(rig: Rig) -> MirrorPlan:
     partner = np.array([index[m] for m in partner_names(rig.names)], dtype=np.int64)
     for j, k in enumerate(partner.tolist()):
         if sorted(rig.rot_dofs[j]) != sorted(rig.rot_dofs[k]):
-            raise InputError.of_option(
-                "--mirror",
+            raise InputError.of_param(
+                "mirror",
                 f"expected {rig.names[j]!r} and {rig.names[k]!r} to have the same dofs to mirror",
                 f"found {rig.rot_dofs[j] or 'none'} and {rig.rot_dofs[k] or 'none'}",
             )
