@@ -18,14 +18,18 @@ import tempfile
 import time
 from pathlib import Path
 
-from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import read_segments, write_segments
 from mgpipe.io.amc import write_amc
 from mgpipe.io.bvh import write_bvh
 from mgpipe.io.store import convert
 from mgpipe.motion.blend import align, blend, blend_weights
-from mgpipe.synth.synthesis import AMC_DECIMALS, assemble, load_graph, plan_walk, to_motion
+from mgpipe.synth.assembly import assemble
+from mgpipe.synth.walk import plan_walk
+from mgpipe.synth.walkgraph import load_graph
+from mgpipe.synth.writer import AMC_DECIMALS, to_motion
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 

@@ -9,8 +9,8 @@ Source: the 14 clips of ../shared/data/walker_fwd3 and walker_back_side (one sub
 skeleton ``walker.ASF``, 42,818 frames of forward, backward and sideways walking at 120 fps).
 Each clip is resampled at S playback speeds evenly spaced in 0.8…1.2× (S = the fewest that reach
 ``--frames``; 23 for one million): output frame k is the source at time k·speed, root position
-interpolated linearly and every joint's local rotation by slerp (mgpipe.motion.blend.slerp), then
-written back as AMC channels (``pose_to_channels``) and converted like any clip
+interpolated linearly and every joint's local rotation by slerp (``mgpipe.motion.rotations``),
+then written back as AMC channels (``pose_to_channels``) and converted like any clip
 (``store.write_clip``: FK once). Clips are taken speed by speed, clip by clip, and the last one is
 cut so the database has exactly ``--frames`` frames. Output: ``OUT_DIR/clips/*.h5`` and
 ``OUT_DIR/segments.h5`` (``write_segments`` at L, Nb). Deterministic: no randomness at all.

@@ -11,11 +11,13 @@ from scipy.spatial.transform import Rotation
 
 from mgpipe.core.errors import InputError
 from mgpipe.evaluate.metrics import evaluate, turns
-from mgpipe.graph.build import build_graph, write_graph
+from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import compute_distances
+from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import write_segments
 from mgpipe.io.amc import parse_amc
 from mgpipe.io.asf import parse_asf
+from mgpipe.io.pathtable import read_path
 from mgpipe.io.store import convert, read_clip
 from mgpipe.motion.blend import root_global
 from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_to_pose
@@ -30,7 +32,9 @@ from mgpipe.motion.mirror import (
     skeleton_asymmetry,
 )
 from mgpipe.motion.rotations import root_facing
-from mgpipe.synth.synthesis import load_graph, read_path, synthesize, write_outputs
+from mgpipe.synth.synthesis import synthesize
+from mgpipe.synth.walkgraph import load_graph
+from mgpipe.synth.writer import write_outputs
 from mgpipe.viz.render import read_path_table
 
 
@@ -239,7 +243,9 @@ def test_segments_mirror_to_path_and_metrics(tmp_path):
     d = compute_distances(seg)
     res = build_graph(d.distances, seg, auto_coverage=0.5)
     write_graph(tmp_path / "g.graphml", res, seg, segments_fingerprint=seg.fingerprint)
-    synth = synthesize(load_graph(tmp_path / "g.graphml", seg), seg, 3000, seed=1)
+    synth = synthesize(
+        load_graph(tmp_path / "g.graphml", seg), seg, 3000, seed=1, foot_cleanup="off"
+    )
     write_outputs(tmp_path / "out.amc", seg, synth, path_tsv=tmp_path / "path.tsv")
     header = (tmp_path / "path.tsv").read_text().splitlines()[0].split("\t")
     assert header[8:10] == ["subject", "mirrored"]

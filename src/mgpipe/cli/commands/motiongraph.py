@@ -6,26 +6,18 @@ import argparse
 import time
 
 from ...core.errors import InputError
-from ...graph.build import (
-    AUTO_COVERAGE,
-    AUTO_DEGREE,
-    AUTO_QUANTILE,
-    SUCCESSOR_FACTOR,
-    build_graph,
-    format_summary,
-    write_graph,
-)
-from ...graph.distance import METRICS, open_distances, parse_shard, parse_weights, write_distances
+from ...graph.blocks import parse_shard
+from ...graph.build import build_graph, format_summary
+from ...graph.distance import parse_weights, write_distances
+from ...graph.distances_file import open_distances
+from ...graph.graph_file import json_path, write_graph
+from ...graph.merge import merge_distances
+from ...graph.metrics import DEFAULT_METRIC, METRICS, describe
 from ...graph.segments import read_segments
-from ...graph.sparse import (
-    AUTO_SPARSE_N,
-    KEEP_QUANTILE,
-    PIVOTS,
-    SparseDistances,
-    choose_method,
-    merge_distances,
-    write_sparse,
-)
+from ...graph.sparse import AUTO_SPARSE_N, KEEP_QUANTILE, PIVOTS, choose_method, write_sparse
+from ...graph.sparse_layout import SparseDistances
+from ...graph.threshold import AUTO_COVERAGE, AUTO_DEGREE, AUTO_QUANTILE
+from ...graph.weights import SUCCESSOR_FACTOR
 from ...motion.contacts import CONTACT_PENALTY, ContactPenalty, window_labels
 from ..options import fraction, integer, non_negative, positive
 
@@ -42,21 +34,24 @@ def _threshold(text: str) -> float | str:
 
 
 def _graph_io(a: argparse.Namespace) -> tuple[list, dict, tuple]:
-    from ...graph.build import json_path
-
     return [a.distances, a.segments], {"-o": a.output, "-o's .json": json_path(a.output)}, ()
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    _register_distances(sub)
+    _register_merge(sub)
+    _register_graph(sub)
+
+
+def _register_distances(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("distances", help="segment-to-segment transition distances (N×N)")
     parser.add_argument("segments", help="segments HDF5 (from 'mgpipe segment')")
     parser.add_argument("-o", "--output", required=True, help="distances HDF5 to write")
     parser.add_argument(
         "--metric",
-        choices=METRICS,
-        default="joint_angle",
-        help="joint_angle (the report's, mean degrees per bone per frame) or pointcloud "
-        "(Kovar, mean squared m² per joint per frame)",
+        choices=tuple(METRICS),
+        default=DEFAULT_METRIC,
+        help=describe(),
     )
     parser.add_argument("--weights", default=None, help="per-bone weights, e.g. lfemur=2,rfemur=2")
     parser.add_argument(
@@ -106,6 +101,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.set_defaults(func=_distances, io=lambda a: ([a.segments], {"-o": a.output}, ()))
 
+
+def _register_merge(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
         "merge-distances", help="join distance shards (--shard K/S) into one distances file"
     )
@@ -113,6 +110,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("-o", "--output", required=True, help="distances HDF5 to write")
     parser.set_defaults(func=_merge, io=lambda a: (a.parts, {"-o": a.output}, ()))
 
+
+def _register_graph(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("graph", help="motion graph from distances (GraphML + JSON summary)")
     parser.add_argument("distances", help="distances HDF5 (from 'mgpipe distances')")
     parser.add_argument("segments", help="the segments HDF5 the distances were computed from")

@@ -13,14 +13,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...core.errors import InputError
-from ...graph import build as graph_mod
-from ...graph.distance import open_distances, sample_rows
+from ...graph import graph_file as graph_mod
+from ...graph.distances_file import open_distances, sample_rows
 from ...graph.segments import Segments, read_segments
 from ...io.amc import parse_amc
 from ...io.graphml import GraphArrays, read_graph_arrays
+from ...io.pathtable import read_path
 from ...motion.kinematics import motion_positions
 from ...synth.ground_path import GroundPath
-from ...synth.synthesis import read_path
 
 
 @dataclass
