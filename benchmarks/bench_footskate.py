@@ -26,7 +26,7 @@ from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import read_segments, write_segments
-from mgpipe.io.acclaim import write_amc
+from mgpipe.io.amc import write_amc
 from mgpipe.io.store import convert
 from mgpipe.motion.ik import dof_limits
 from mgpipe.synth.assembly import assemble

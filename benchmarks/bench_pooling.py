@@ -31,7 +31,7 @@ from mgpipe.graph.distance import write_distances
 from mgpipe.graph.distances_file import open_distances
 from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import read_segments, write_segments
-from mgpipe.io.acclaim import parse_asf
+from mgpipe.io.asf import parse_asf
 from mgpipe.io.pathtable import read_path
 from mgpipe.io.store import convert
 from mgpipe.motion.mirror import MIRROR_SUFFIX

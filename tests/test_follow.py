@@ -18,7 +18,8 @@ from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import write_segments
 from mgpipe.io.pathtable import read_path
 from mgpipe.io.store import convert
-from mgpipe.motion.blend import root_facing, root_global
+from mgpipe.motion.blend import root_global
+from mgpipe.motion.rotations import root_facing
 from mgpipe.synth.assembly import assemble
 from mgpipe.synth.follow import FollowParams, plan_follow
 from mgpipe.synth.ground_path import follow_metrics, load_path, path_from_spec, track

@@ -12,7 +12,8 @@ from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import write_segments
-from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.amc import parse_amc
+from mgpipe.io.asf import parse_asf
 from mgpipe.io.pathtable import read_path
 from mgpipe.motion.contacts import (
     ContactPenalty,
@@ -27,15 +28,9 @@ from mgpipe.motion.contacts import (
     walk_contacts,
     window_labels,
 )
-from mgpipe.motion.ik import (
-    chain_pose,
-    dof_limits,
-    euler_angles,
-    find_legs,
-    quat_to_matrix,
-    solve_leg,
-)
-from mgpipe.motion.kinematics import Rig, euler_matrices, forward_kinematics, motion_to_pose
+from mgpipe.motion.ik import chain_pose, dof_limits, find_legs, solve_leg
+from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_to_pose
+from mgpipe.motion.rotations import euler_angles, euler_matrices, quat_to_matrix
 from mgpipe.synth.assembly import assemble
 from mgpipe.synth.footskate import (
     CleanupParams,

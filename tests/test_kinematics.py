@@ -9,17 +9,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.amc import parse_amc
+from mgpipe.io.asf import parse_asf
 from mgpipe.io.bvh import read_bvh
 from mgpipe.motion.kinematics import (
     Rig,
-    euler_matrices,
     forward_kinematics,
     motion_positions,
     motion_to_pose,
     pose_to_channels,
-    quats_to_angles,
 )
+from mgpipe.motion.rotations import euler_matrices, quats_to_angles
 
 # ASF bone whose END equals the BVH joint's position (docs/design.md §4).
 BVH_PAIRS = {

@@ -15,10 +15,11 @@ from mgpipe.graph.build import build_graph
 from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import write_segments
-from mgpipe.io.acclaim import parse_amc, parse_asf
+from mgpipe.io.amc import parse_amc
+from mgpipe.io.asf import parse_asf
 from mgpipe.io.pathtable import read_path
 from mgpipe.io.store import convert, read_clip
-from mgpipe.motion.blend import root_facing, root_global
+from mgpipe.motion.blend import root_global
 from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_to_pose
 from mgpipe.motion.mirror import (
     MIRROR_SUFFIX,
@@ -30,6 +31,7 @@ from mgpipe.motion.mirror import (
     partner_names,
     skeleton_asymmetry,
 )
+from mgpipe.motion.rotations import root_facing
 from mgpipe.synth.synthesis import synthesize
 from mgpipe.synth.walkgraph import load_graph
 from mgpipe.synth.writer import write_outputs

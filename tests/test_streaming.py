@@ -16,7 +16,7 @@ import pytest
 from hostile import ERROR_LINE, build_tiny_pipeline, run
 
 from mgpipe.graph.segments import read_segments
-from mgpipe.motion.kinematics import Unwrap
+from mgpipe.motion.rotations import Unwrap
 from mgpipe.synth import writer
 from mgpipe.synth.synthesis import synthesize, write_synthesis
 from mgpipe.synth.walk import MAX_FRAMES, plan_walk

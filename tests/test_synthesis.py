@@ -19,12 +19,14 @@ from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import Segments, write_segments
 from mgpipe.io import pathtable
-from mgpipe.io.acclaim import parse_amc, parse_asf, parse_asf_text
+from mgpipe.io.amc import parse_amc
+from mgpipe.io.asf import parse_asf, parse_asf_text
 from mgpipe.io.bvh import read_bvh
 from mgpipe.io.pathtable import read_path
 from mgpipe.io.store import read_clip, write_clip
-from mgpipe.motion.blend import GroundTransform, rot_y
+from mgpipe.motion.blend import GroundTransform
 from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_positions, pose_to_channels
+from mgpipe.motion.rotations import rot_y
 from mgpipe.synth import assembly, writer
 from mgpipe.synth.assembly import assemble
 from mgpipe.synth.synthesis import synthesize
@@ -618,7 +620,7 @@ def test_fixed_point_text_matches_printf(decimals):
 
 
 def test_fast_amc_writer_reads_back_like_write_amc(tmp_path):
-    from mgpipe.io.acclaim import write_amc
+    from mgpipe.io.amc import write_amc
 
     skel = parse_asf(FIXTURES / "tiny.asf")
     m = tiny_walk(skel, 50, 0.3, 0.2)

@@ -45,12 +45,14 @@ from scipy.ndimage import uniform_filter1d
 
 from ..core.errors import InputError
 from ..core.skeleton import Skeleton
-from ..io.acclaim import parse_amc, parse_asf
+from ..io.amc import parse_amc
+from ..io.asf import parse_asf
 from ..io.atomic import write_text
-from ..motion.blend import root_facing, root_global
+from ..motion.blend import root_global
 from ..motion.contacts import DEFAULT_RULE, clip_contacts, contact_points, walk_contacts
 from ..motion.kinematics import Rig, forward_kinematics, motion_to_pose
 from ..motion.mirror import MIRROR_SUFFIX
+from ..motion.rotations import root_facing
 
 FEET = ("lfoot", "rfoot")
 CONTACT_MARGIN_M = 0.02
@@ -222,7 +224,7 @@ def evaluate(
     """
     from ..core.checks import check_positive
 
-    fps = check_positive(fps, "--fps")
+    fps = check_positive(fps, "fps")
     skel = parse_asf(asf)
     rig = Rig.from_skeleton(skel)
     mpu = skel.meters_per_unit

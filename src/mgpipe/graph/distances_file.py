@@ -13,7 +13,7 @@ import h5py
 import numpy as np
 
 from ..core.errors import InputError
-from ..io.store import FORMAT_VERSION, H5Input, open_h5
+from ..io.h5 import FORMAT_VERSION, H5Input, open_h5
 from .sparse_layout import read_sparse
 
 if TYPE_CHECKING:

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..core.errors import InputError
 from ..io.atomic import atomic_path
-from ..io.store import open_h5
+from ..io.h5 import open_h5
 from .distances_file import DISTANCES_FORMAT, chunk_rows
 from .sparse_layout import write_arrays
 

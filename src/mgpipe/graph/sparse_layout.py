@@ -12,7 +12,7 @@ import h5py
 import numpy as np
 
 from ..core.errors import InputError
-from ..io.store import H5Input, write_dataset
+from ..io.h5 import H5Input, write_dataset
 
 _CHUNK = 1 << 18  # entries per stored chunk of the CSR arrays (1–2 MB)
 _ARRAYS = ("indptr", "indices", "data", "natural", "sample_rows", "sample")

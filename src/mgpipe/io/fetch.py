@@ -25,8 +25,10 @@ from pathlib import Path
 
 from ..core.errors import InputError
 from ..core.skeleton import Skeleton
-from .acclaim import file_sha256, parse_amc, parse_asf
+from .amc import parse_amc
+from .asf import parse_asf
 from .atomic import atomic_path, check_writable, same_file, write_text
+from .textinput import file_sha256
 
 DEFAULT_MIRROR = "http://mocap.cs.cmu.edu/subjects"
 MANIFEST = "SHA256SUMS"
@@ -37,7 +39,7 @@ def subject_id(subject: int | str) -> str:
     """CMU subject folder name: at least two digits ('7' → '07', '127' stays)."""
     s = str(subject).strip()
     if not s.isdigit():
-        raise InputError.of_option(
+        raise InputError.of_param(
             "subject", "expected a CMU subject number (e.g. 16)", f"found {s!r}"
         )
     return f"{int(s):02d}"
@@ -52,9 +54,7 @@ def amc_name(subject: int | str, trial: int | str) -> str:
     s = subject_id(subject)
     t = str(trial).strip()
     if not t.isdigit():
-        raise InputError.of_option(
-            "trials", "expected a CMU trial number (e.g. 15)", f"found {t!r}"
-        )
+        raise InputError.of_param("trials", "expected a CMU trial number (e.g. 15)", f"found {t!r}")
     return f"{s}/{s}_{int(t):02d}.amc"
 
 

@@ -26,7 +26,8 @@ from ..motion.blend import (
     blend,
     blend_weights,
 )
-from ..motion.kinematics import Rig, Unwrap, quats_to_angles
+from ..motion.kinematics import Rig
+from ..motion.rotations import Unwrap, quats_to_angles
 from .walk import IDENTITY, Steps, Walk, linked
 
 CHUNK_FRAMES = 8192  # output frames assembled and written at a time (memory: ~J·60 B per frame)

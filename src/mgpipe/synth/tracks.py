@@ -9,7 +9,8 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from ..graph.segments import Segments
-from ..motion.blend import root_facing, root_global
+from ..motion.blend import root_global
+from ..motion.rotations import root_facing
 from .ground_path import median_speed
 from .walkgraph import WalkGraph
 

@@ -19,10 +19,11 @@ from .. import __version__
 from ..core.errors import InputError
 from ..core.skeleton import Motion
 from ..graph.segments import Segments
-from ..io.acclaim import format_amc_frames, format_amc_head
+from ..io.amc import format_amc_frames, format_amc_head
 from ..io.atomic import atomic_path, check_room, disk_full, disk_full_error
 from ..io.pathtable import format_path
-from ..motion.kinematics import Rig, Unwrap, pose_to_channels
+from ..motion.kinematics import Rig, pose_to_channels
+from ..motion.rotations import Unwrap
 from .assembly import CHUNK_FRAMES, Frames, Synthesis
 from .walk import Steps, Walk
 

@@ -19,7 +19,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ...core.errors import InputError
-from ...motion.blend import root_facing, rot_y
+from ...motion.rotations import root_facing, rot_y
 from .base import Index, Metric
 
 if TYPE_CHECKING:

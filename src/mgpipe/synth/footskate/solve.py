@@ -11,16 +11,9 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from ...core.blas import blas_one_thread
-from ...motion.ik import (
-    Leg,
-    chain_pose,
-    euler_quats,
-    find_legs,
-    leg_matrices,
-    leg_reach,
-    solve_leg,
-)
+from ...motion.ik import Leg, chain_pose, find_legs, leg_matrices, leg_reach, solve_leg
 from ...motion.kinematics import Rig
+from ...motion.rotations import euler_quats
 from .params import EASE_OFFSET_M, SINK_M, CleanupParams
 from .plan import FootPlan, ease_targets, in_scope, plan_contacts
 

@@ -7,8 +7,9 @@ import numpy as np
 
 from ...graph.segments import Segments
 from ...motion.contacts import clip_contacts, contact_points, walk_contacts
-from ...motion.ik import dof_limits, euler_angles, find_legs, quat_to_matrix
+from ...motion.ik import dof_limits, find_legs
 from ...motion.kinematics import Rig
+from ...motion.rotations import euler_angles, quat_to_matrix
 from ..walk import Walk
 
 
