@@ -1,6 +1,6 @@
 """The motion graph's GraphML read into arrays (docs/formats.md), for synthesis and render.
 
-``read_graph_arrays`` reads the layout ``mgpipe graph`` writes (``graph.graphml_chunks``) in
+``read_graph_arrays`` reads the layout ``mgpipe graph`` writes (``graph_file.graphml_chunks``) in
 bounded memory: the head (keys, graph attributes, nodes: small) by networkx itself, so attribute
 types are exactly networkx's, and the edges — millions at scale — block by block into numpy
 arrays. Any other GraphML (another tool's, or networkx's own ``write_graphml``: other key ids,
@@ -23,9 +23,10 @@ from networkx.readwrite.graphml import GraphMLReader
 from ..core.errors import InputError
 
 _NS = "{http://graphml.graphdrawing.org/xmlns}"
-#: The edge keys ``graph.graphml_chunks`` declares: id → (name, type).
+#: The edge keys ``graph_file.graphml_chunks`` declares: id → (name, type).
 EDGE_KEYS = {"e0": ("weight", "double"), "e1": ("distance", "double"), "e2": ("natural", "boolean")}
-# One edge exactly as graph.graphml_chunks writes it (source, target, weight, distance, natural).
+# One edge exactly as graph_file.graphml_chunks writes it (source, target, weight, distance,
+# natural).
 _EDGE_TEXT = (
     '    <edge source="{}" target="{}">\n      <data key="e0">{}</data>\n'
     '      <data key="e1">{}</data>\n      <data key="e2">{}</data>\n    </edge>\n'

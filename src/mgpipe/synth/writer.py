@@ -57,7 +57,7 @@ class MotionWriter:
     """Pose chunks of one motion → the bytes of its AMC or BVH file, chunk after chunk.
 
     Angle unwrapping is carried across chunks, so the concatenated bytes equal a file written at
-    once (``to_motion`` + ``acclaim.format_amc``, or ``bvh.format_bvh``) bit for bit.
+    once (``to_motion`` + ``amc.format_amc``, or ``bvh.format_bvh``) bit for bit.
     """
 
     def __init__(self, segments: Segments, fmt: str, n_frames: int, note: str = "") -> None:

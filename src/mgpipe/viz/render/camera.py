@@ -2,7 +2,8 @@
 with its facing, and the projection of world points (metres) onto the image.
 
 The facing here comes from the hips (``hip_facing``), not from the root rotation
-(``blend.root_facing``): it is what a viewer sees the body do, and it needs only joint positions.
+(``rotations.root_facing``): it is what a viewer sees the body do, and it needs only joint
+positions.
 """
 
 from __future__ import annotations
