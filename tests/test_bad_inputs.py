@@ -284,12 +284,14 @@ def test_one_typed_error(work: Path, capsys, name: str) -> None:
     ],
     ids=["info | head -c 0", "synthesize | true", "metrics | head -c 1"],
 )
+@pytest.mark.slow
 def test_a_closed_pipe_exits_quietly(work: Path, shell: str) -> None:
     cmd = shell.format(mg=" ".join(MGPIPE))
     r = subprocess.run(["bash", "-o", "pipefail", "-c", cmd], capture_output=True, text=True)
     assert r.stderr == "" and r.returncode in (0, 141), (r.returncode, r.stderr)
 
 
+@pytest.mark.slow
 def test_an_unexpected_error_is_one_line_and_debug_shows_it(work: Path, monkeypatch) -> None:
     code = (
         "import sys, mgpipe.io.store as s\n"

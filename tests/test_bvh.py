@@ -107,6 +107,7 @@ def test_wrong_channel_order_is_detected(tmp_path, folder, asf, amc):
         ("walker_fwd3", "walker.ASF", "walk_fwd_curve1.AMC", 4960),
     ],
 )
+@pytest.mark.slow
 def test_cli_export_bvh(tmp_path, folder, asf, amc, frames):
     clip = tmp_path / "c.h5"
     convert(dataset_file(folder, asf), dataset_file(folder, amc), clip)

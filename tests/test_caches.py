@@ -15,6 +15,8 @@ from hostile import FIXTURES, walk_amc
 
 from mgpipe.cli.main import main
 
+pytestmark = pytest.mark.slow  # runs Snakemake: the fast tier (-m 'not slow') leaves it out
+
 
 def test_stale_temp_files_are_removed_by_the_next_write(tmp_path: Path) -> None:
     from mgpipe.io.atomic import stale_temp_files

@@ -143,6 +143,7 @@ def _follow(w, spec, **kw):
     return path, walk, stats, synth, xz
 
 
+@pytest.mark.slow
 def test_the_walk_is_a_graph_walk_the_assembly_shares(walk16):
     seg, g = walk16["seg"], walk16["graph"]
     _, walk, stats, synth, xz = _follow(walk16, "zigzag:3:12")
@@ -279,6 +280,7 @@ def test_cli_random_mode_still_needs_frames(walk16, tmp_path, capsys):
 # ---- figures ----------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_render_draws_the_path_under_the_trajectory_and_on_the_ground(walk16, tmp_path):
     from PIL import Image
 

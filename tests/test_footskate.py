@@ -88,6 +88,7 @@ def test_bridge_keeps_one_contact_over_a_short_gap():
     assert out[3:5].tolist() == [[True, False], [True, False]]  # the heel carried over the gap
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["walk", "walker_fwd3"])
 def test_labels_alternate_and_a_skeleton_without_feet_has_none(converted, name):
     from mgpipe.io.store import read_clip
@@ -276,6 +277,7 @@ def walker_synth(request, tmp_path_factory, converted):
     return {"seg": seg, "labels": labels, "out": out, "files": files, "limits": limits}
 
 
+@pytest.mark.slow
 def test_cleanup_leaves_untouched_frames_bit_identical(walker_synth):
     raw = walker_synth["out"]["raw"]["synth"]
     for scope in ("seams", "all"):
@@ -338,6 +340,7 @@ def test_cleaned_amc_is_exact_and_path_records_the_changes(walker_synth):
     )
 
 
+@pytest.mark.slow
 def test_cleanup_meets_the_targets(walker_synth):
     asf, amcs = walker_synth["files"]
     raw = evaluate(
@@ -384,6 +387,7 @@ def test_a_skeleton_without_feet_is_left_alone():
     assert np.array_equal(q2, q) and np.array_equal(rt2, rt) and rep.frames == 0
 
 
+@pytest.mark.slow
 def test_streamed_cleanup_matches_the_whole_motion_with_a_bounded_buffer(walker_synth):
     """Chunks of random sizes through StreamCleanup give the frames of one cleanup of the whole
     motion (to rounding: BLAS may sum a different-sized batch in another order), and the buffer
@@ -441,6 +445,7 @@ def test_streamed_cleanup_matches_the_whole_motion_with_a_bounded_buffer(walker_
         assert held < 1200, held
 
 
+@pytest.mark.slow
 def test_streamed_synthesis_cleans_feet_like_the_in_memory_one(walker_synth, tmp_path):
     """mgpipe synthesize streams through the cleanup: the same bytes as cleaning the whole motion
     in memory (small chunks), path.tsv recording the changes; --foot-cleanup off is the raw."""

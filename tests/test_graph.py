@@ -390,6 +390,7 @@ def test_cli_non_finite_and_bad_files(tiny_files, tmp_path, capsys):
 REAL = {"walk": (232, 16), "walker_fwd3": (504, 3)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("dataset", sorted(REAL))
 def test_real_graph_at_defaults(dataset, converted, tmp_path):
     seg = write_segments(tmp_path / "segments.h5", converted(dataset), 30, 10)  # the CLI defaults

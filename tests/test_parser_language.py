@@ -139,6 +139,7 @@ def fuzz_inputs() -> list[tuple[str, str, object]]:
     return out
 
 
+@pytest.mark.slow
 def test_bounded_fuzz_never_crashes_a_parser(tmp_path: Path) -> None:
     rng = random.Random(20261215)
     seeds = fuzz_inputs()

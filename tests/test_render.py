@@ -198,6 +198,7 @@ def _not_blank(im: Image.Image, min_std: float = 10.0) -> float:
     return float(a.std())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(render.FIGURES))
 def test_figure_exists_with_size_and_content(rendered, name):
     p = rendered / "plots" / f"{name}.png"
@@ -324,12 +325,14 @@ def test_every_registered_figure_has_a_caption_a_function_and_a_target():
     assert captions == {f.caption for f in REGISTRY}, "captions without a registered figure"
 
 
+@pytest.mark.slow
 def test_short_output_gives_fewer_frames_and_custom_rate(fab, tmp_path):
     assert _cli(fab, tmp_path, "--seconds", "100", "--fps-out", "5") == 0
     n = Image.open(tmp_path / "walk.gif").n_frames
     assert n == int(np.ceil(fab["frames"] / 24))  # the whole output at every 24th frame
 
 
+@pytest.mark.slow
 def test_render_is_deterministic(fab, rendered, tmp_path):
     assert _cli(fab, tmp_path) == 0
     for name in render.FIGURES:
@@ -534,6 +537,7 @@ def test_wrong_distance_shape_exits_2(fab, tmp_path, capsys):
 # end to end with the real stages, when they are installed
 
 
+@pytest.mark.slow
 def test_render_real_pipeline_outputs(fab, tmp_path):
     import argparse
 
@@ -657,6 +661,7 @@ def test_mp4_beside_gif_when_ffmpeg_exists(fab, tmp_path):
         assert out.stdout.strip() == "60"
 
 
+@pytest.mark.slow
 def test_walk_without_transitions_renders(fab, tmp_path):
     """A walk along natural edges only (no seams to mark) still gives every output."""
     import dataclasses
@@ -684,6 +689,7 @@ def test_walk_without_transitions_renders(fab, tmp_path):
     assert Image.open(tmp_path / "a.gif").n_frames == 60
 
 
+@pytest.mark.slow
 def test_mp4_frames_are_piped_to_ffmpeg(fab, tmp_path, monkeypatch):
     """Our side of the ffmpeg protocol, with a stand-in ffmpeg that records its input."""
     bindir = tmp_path / "bin"

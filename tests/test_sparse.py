@@ -212,6 +212,7 @@ def real_segments(tmp_path_factory, converted):
     return get
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", real_sets())
 def test_real_datasets_same_graph_sparse_and_dense(name, real_segments, tmp_path):
     """Both metrics, auto threshold (with and without --local-minima) and a fixed one."""

@@ -30,6 +30,7 @@ def shared_pairs() -> list[tuple[Path, Path]]:
     return pairs
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("where", ["walk", "shared"])
 def test_every_real_clip_converts_and_round_trips(tmp_path, where):
     """Every clip of the embedded walk (16) and of ../shared/data (159)."""

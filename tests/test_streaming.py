@@ -84,6 +84,7 @@ def test_a_shorter_output_is_a_prefix_of_a_longer_one(loaded, tmp_path: Path) ->
     assert (tmp_path / "b.amc").read_text() == a + "\n"
 
 
+@pytest.mark.slow
 def test_memory_does_not_grow_with_frames(built: Path, tmp_path: Path) -> None:
     """Peak RSS of a child process for 20,000 and 400,000 frames: the same within 40 MB
     (holding the pose in memory costs ~130 bytes per frame here: 50 MB more for the larger)."""

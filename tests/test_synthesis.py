@@ -465,6 +465,7 @@ def walker_outputs(walker):
     return out
 
 
+@pytest.mark.slow
 def test_written_amc_reproduces_the_synthesized_pose(walker, walker_outputs):
     o = walker_outputs["joint_angle", False]
     skel = walker["seg"].skeleton
@@ -516,6 +517,7 @@ def _ratios(walker, amc, tsv):
 MIN_CLIPS = {"walker_fwd3": 3, "walk": 12}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("metric", ["joint_angle", "pointcloud"])
 def test_quality_targets_walker_fwd3(walker, walker_outputs, metric):
     o = walker_outputs[metric, False]
@@ -549,6 +551,7 @@ def _seam_accel(walker, o) -> np.ndarray:
     return np.array([acc[max(a - 3, 0) : a + seg.blend + 2].max() for a in starts])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("metric", ["joint_angle", "pointcloud"])
 def test_hard_cut_is_detected_as_worse(walker, walker_outputs, metric):
     """The acceleration metrics can fail: cutting without a blend spikes them.

@@ -262,6 +262,7 @@ RESTARTS = """(async () => { const V = window.mgpipeViewer;
   } })()"""
 
 
+@pytest.mark.slow
 def test_renders_in_chromium(walk, page, tmp_path):
     """Opened by headless Chromium: no JavaScript error, no network request, a picture that is
     not blank and shows the skeleton, the orange skeleton and BLEND label during a blend, and
@@ -300,6 +301,7 @@ def test_renders_in_chromium(walk, page, tmp_path):
     assert shown > k_blend, "playback did not move on"
 
 
+@pytest.mark.slow
 def test_a_broken_page_is_caught(walk, tmp_path):
     """Negative control for the browser test: a page whose player fails reports the error."""
     page, _ = build_html(load_motion(walk["segments"], walk["amc"], walk["path"]))

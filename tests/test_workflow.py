@@ -21,6 +21,8 @@ import pytest
 import yaml
 from conftest import FIXTURES, REPO, WALK
 
+pytestmark = pytest.mark.slow  # runs Snakemake: the fast tier (-m 'not slow') leaves it out
+
 SNAKEFILE = REPO / "Snakefile"
 AFTER_SYNTHESIS = {"synthesize", "metrics", "render", "viewer", "all"}
 

@@ -21,6 +21,8 @@ from mgpipe.workflow.paths import (
     path_spec,
 )
 
+pytestmark = pytest.mark.slow  # runs Snakemake: the fast tier (-m 'not slow') leaves it out
+
 SCHEMA = load_schema(REPO / "workflow/schemas/config.schema.yaml")
 PATHS = {
     "f8": {"shape": "figure8", "size": 3, "length": 100, "frames": 7200},

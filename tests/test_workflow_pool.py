@@ -19,6 +19,8 @@ from mgpipe.io.store import read_clip
 from mgpipe.workflow.config import check_config
 from mgpipe.workflow.datasets import Datasets
 
+pytestmark = pytest.mark.slow  # runs Snakemake: the fast tier (-m 'not slow') leaves it out
+
 
 def subject(root: Path, name: str, asf_text: str, trials: dict[str, Path], frames: int = 160):
     """A subfolder ``name`` holding ``name.asf`` and cut copies of ``trials`` (stem → AMC)."""

@@ -18,6 +18,8 @@ from test_workflow import (
     write_config,
 )
 
+pytestmark = pytest.mark.slow  # runs Snakemake: the fast tier (-m 'not slow') leaves it out
+
 
 @pytest.fixture(scope="module")
 def mirror(tmp_path_factory) -> Path:
