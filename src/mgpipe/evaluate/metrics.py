@@ -29,6 +29,10 @@ are scaled by the skeleton's metres per unit and frame differences by the frame 
 The old ``skating`` rule is kept unchanged so figures stay comparable; it also counts swing frames
 of a foot that passes low (on walker_fwd3 about half of its sources' "skating" is swing at
 1.5–2 m/s), which no cleanup can remove — ``skating_planted`` measures the planted feet only.
+
+The headline figures are the literature's (``standard``: GMD skating ratio, PhysDiff skate,
+penetrate and float, Fréchet ratio, precision, recall), which use no label of ours;
+``skating_planted`` labels frames with the rule the cleanup pins, so it judges the cleanup only.
 """
 
 from __future__ import annotations
@@ -51,6 +55,7 @@ from ..motion.blend import root_facing, root_global
 from ..motion.contacts import DEFAULT_RULE, clip_contacts, contact_points, walk_contacts
 from ..motion.kinematics import Rig, forward_kinematics, motion_to_pose
 from ..motion.mirror import MIRROR_SUFFIX
+from .standard import format_standard, standard_metrics
 
 FEET = ("lfoot", "rfoot")
 CONTACT_MARGIN_M = 0.02
@@ -234,11 +239,13 @@ def evaluate(
 
         target = load_path(follow)
     roots: list[np.ndarray] = []  # (F, 2) root on the ground, metres: sources, then output
+    kept: list[tuple[str, np.ndarray]] = []  # (name, positions): sources, then output
 
     def figures(
         positions: np.ndarray, root_local: np.ndarray, name: str, lab: np.ndarray | None = None
     ) -> dict[str, float]:
         roots.append(positions[:, 0, ::2] * mpu)
+        kept.append((name, positions))
         facing = root_facing(root_global(root_local, rig.axes[0]))
         m = motion_metrics(positions, rig.names, fps, mpu, facing)
         if lab is None:
@@ -294,6 +301,7 @@ def evaluate(
     if rows is not None:
         out.update(path_metrics(rows))
     report["output"] = {"name": Path(output).name, **out}
+    report["standard"] = standard_metrics(kept[-1][1], kept[:-1], rig.names, rig.parents, fps, mpu)
     if report["sources"]:
         report["turn_balance"] = {
             "output_left_deg": out["turn_left_deg"],
@@ -400,7 +408,9 @@ def format_report(report: dict[str, Any]) -> str:
     names = [row["name"] for row in rows] + ["output/worst source"]
     width = max(len(n) for n in names) + 2
     head = "motion".ljust(width) + "".join(f"{heading:>11}" for _, heading, _ in _COLUMNS)
-    lines = [head]
+    headline = format_standard(report.get("standard", {}))
+    lines = [headline, "", "diagnostics (skating_planted: our contact labels, the cleanup's rule)"]
+    lines = (lines if headline else []) + [head]
     for row in rows:
         cells = []
         for key, _, fmt in _COLUMNS:
