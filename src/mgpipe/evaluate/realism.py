@@ -17,8 +17,10 @@ group has total variance 1 on the source frames: no unit and no group size domin
 
 - Fréchet distance (the FID formula, ``scipy.linalg.sqrtm``) between windows starting at every
   frame (the most samples for the covariances), on the top ``FRECHET_DIMS`` principal components
-  of the source windows (fitted on every ``STRIDE``-th), divided by the *floor*: the same distance between the two halves of the
-  sources split by clip (``halves``; one clip: its two halves in time).
+  of the source windows (fitted on every ``STRIDE``-th), divided by the *floor*: the same
+  distance between two halves of the sources split by clip (``halves``), the median over
+  ``SPLITS`` seeded splits (one split swings with which clips land together: 0.35–8.2 on the
+  walk); one clip: its two halves in time.
 - Precision and recall (Kynkäänniemi et al. 2019) with k = 3, on windows every ``STRIDE`` frames
   (0.25 s; with every frame a window's nearest neighbours are its own 50-ms shifts, so the
   manifold would hug each clip and a real, unseen take would fall outside), in the full
