@@ -191,7 +191,12 @@ def test_cli_metrics_table_and_json(walker_excerpts, capsys):
     )
     text = capsys.readouterr().out
     assert "a.amc" in text and "b.amc" in text and "output/worst source" in text
+    # the literature's figures are the headline; our labels' skating a diagnostic below them
+    assert text.index("Fréchet") < text.index("diagnostics") < text.index("planted")
     rep = json.loads(out.read_text())
+    std = rep["standard"]
+    assert std["output"]["precision"] == 1.0  # the output is one of the sources
+    assert 0 <= std["output"]["skating_ratio"] <= 1 and std["sources_median"]["skate_mm"] > 0
     assert rep["output"]["clips_visited"] == 2 and rep["output"]["nodes_visited"] == 2
     # the output is one of the sources: every ratio against the worst source is ≤ 1, one is 1
     assert all(v <= 1 + 1e-12 for v in rep["ratios"].values())

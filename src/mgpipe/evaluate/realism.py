@@ -162,7 +162,7 @@ def frechet(a: np.ndarray, b: np.ndarray) -> float:
         return float("nan")
     mu = a.mean(axis=0) - b.mean(axis=0)
     ca, cb = np.atleast_2d(np.cov(a, rowvar=False)), np.atleast_2d(np.cov(b, rowvar=False))
-    root, _ = linalg.sqrtm(ca @ cb, disp=False)
+    root = linalg.sqrtm(ca @ cb)
     if not np.isfinite(root).all():  # a singular product: the usual tiny ridge
         eps = 1e-6 * np.eye(ca.shape[0])
         root = linalg.sqrtm((ca + eps) @ (cb + eps))
