@@ -14,6 +14,7 @@ same walk), and judged by the functions ``mgpipe metrics`` uses (``evaluate.stan
   pen, float   PhysDiff penetrate and float (mm), output | pooled sources
   FD           Fréchet ratio (output vs sources / half vs half), P, R: precision, recall (k = 3)
   step, acc    largest root step and 99.9th-percentile joint acceleration / the sources' largest
+               (over each clip's pieces between capture glitches, ``standard.glitch_free``)
   blend        share of output frames in a blend window; tr/min: transitions per minute
   s            seconds for the walk, its cleanup and its figures
 
@@ -34,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from mgpipe.evaluate.metrics import motion_metrics
-from mgpipe.evaluate.standard import standard_metrics
+from mgpipe.evaluate.standard import glitch_free, standard_metrics
 from mgpipe.graph.build import build_graph, write_graph
 from mgpipe.graph.distance import open_distances, write_distances
 from mgpipe.graph.segments import Segments, read_segments, write_segments
@@ -104,6 +105,15 @@ def plain_sources(seg: Segments) -> list[tuple[str, np.ndarray]]:
         for c, n in enumerate(seg.clip_names)
         if not mirrored[c]
     ]
+
+
+def seam_reference(seg: Segments, sources: list[tuple[str, np.ndarray]]) -> dict[str, float]:
+    """The sources' largest root step and acc p99.9, over the glitch-free pieces of each clip
+    (``standard.glitch_free``: CMU 09_10's jump from the origin is no motion to compare with)."""
+    mpu = seg.meters_per_unit
+    pieces = [q / mpu for _, p in sources for q in glitch_free(p * mpu, seg.fps) if len(q) > 2]
+    per = [motion_metrics(q, seg.rig.names, seg.fps, mpu) for q in pieces]
+    return {k: max(m[k] for m in per) for k in ("root_step_max", "accel_p999")}
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -183,10 +193,7 @@ def main() -> int:
             print(f"{name}: skipped, no graph: {err}")
             continue
         sources = plain_sources(seg)
-        per_src = [
-            motion_metrics(p, seg.rig.names, seg.fps, seg.meters_per_unit) for _, p in sources
-        ]
-        src_max = {k: max(s[k] for s in per_src) for k in ("root_step_max", "accel_p999")}
+        src_max = seam_reference(seg, sources)
         print(
             f"\n{name}{' (mirror)' if args.mirror else ''}: {len(sources)} clips, {g['segments']} "
             f"segments, threshold {g['threshold']:.2f} (quantile {g['threshold_quantile']:.2%}, "

@@ -8,7 +8,7 @@ import pytest
 from conftest import dataset_files
 
 from mgpipe.evaluate import feet, realism
-from mgpipe.evaluate.standard import standard_metrics
+from mgpipe.evaluate.standard import glitch_free, standard_metrics
 from mgpipe.io.acclaim import parse_amc, parse_asf
 from mgpipe.motion.kinematics import Rig, motion_positions
 
@@ -179,3 +179,12 @@ def test_real_clips_held_out_score_like_the_sources(walk):
 def test_a_skeleton_without_feet_has_no_standard_figures():
     p = np.zeros((10, 2, 3))
     assert standard_metrics(p, [("a", p)], ["root", "hip"], np.array([-1, 0]), 120.0, 1.0) == {}
+
+
+def test_a_source_is_cut_at_a_capture_glitch():
+    p = two_feet(50, (1.0, 1.0), 0.02)
+    p[:, :, 0] += 3.0
+    p[:2] = 0.0  # CMU 09_10: the first frames at the origin, then a jump
+    pieces = glitch_free(p)
+    assert [len(q) for q in pieces] == [2, 48]
+    assert len(glitch_free(two_feet(50, (1.0, 1.0), 0.02))) == 1  # 1 m/s: no glitch

@@ -5,7 +5,8 @@ Sources are summarised twice: *median clip* (each clip scored alone: real captur
 quality is the bar) and *pooled* (all source frames at once; for realism, the half of the
 clips against the other half, which is the Fréchet floor). A source clip's realism is scored
 *held out*: its windows against the other clips' (precision), so the median clip says how an
-unseen take of the same actor scores.
+unseen take of the same actor scores. Source clips are cut at capture glitches (``glitch_free``)
+so one teleport does not set the sources' velocity spread.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from . import feet, realism
 
 FOOT_KEYS = ("skating_ratio", "skate_mm", "penetrate_mm", "float_mm")
 REALISM_KEYS = ("frechet_ratio", "precision", "recall")
+MAX_ROOT_SPEED = 12.0  # m/s, faster than a sprint: a source step over it is a capture glitch
 MAX_HELD_OUT_WINDOWS = 6000  # the held-out folds share one source × source distance matrix
 
 
@@ -39,13 +41,14 @@ def standard_metrics(
         return {}
     outs = [output] if isinstance(output, np.ndarray) else list(output)
     out = [feet.resample(p, fps, meters_per_unit) for p in outs]
-    src = [feet.resample(p, fps, meters_per_unit) for _, p in sources]
-    ground = feet.ground_height(src, fj)
-    counts = [feet.foot_counts(p, fj, ground) for p in src]
+    src = [glitch_free(feet.resample(p, fps, meters_per_unit)) for _, p in sources]
+    ground = feet.ground_height([q for pieces in src for q in pieces], fj)
+    counts = [_pool([feet.foot_counts(q, fj, ground) for q in pieces]) for pieces in src]
     per_clip = [{"name": n, **c.figures()} for (n, _), c in zip(sources, counts)]
     report: dict[str, Any] = {
         "rate_fps": feet.RATE,
         "ground_m": ground,
+        "source_glitches": sum(len(pieces) - 1 for pieces in src),
         "output": _pool([feet.foot_counts(p, fj, ground) for p in out]).figures(),
         "sources": per_clip,
         "sources_pooled": _pool(counts).figures(),
@@ -68,6 +71,15 @@ def standard_metrics(
     return report
 
 
+def glitch_free(p: np.ndarray, rate: float = feet.RATE) -> list[np.ndarray]:
+    """A source motion (metres) cut where its root moves faster than ``MAX_ROOT_SPEED`` in one
+    step (no pelvis does: a capture glitch, e.g. CMU 09_10's first frames at the origin), pieces
+    of one frame dropped. The output is never cut: a jump there is a defect to be seen."""
+    step = np.linalg.norm(np.diff(p[:, 0], axis=0), axis=-1) * rate
+    pieces = np.split(p, np.flatnonzero(step > MAX_ROOT_SPEED) + 1)
+    return [q for q in pieces if len(q) > 1] or [p]
+
+
 def _pool(counts: Sequence[feet.FootCounts]) -> feet.FootCounts:
     total = feet.FootCounts()
     for c in counts:
@@ -76,15 +88,22 @@ def _pool(counts: Sequence[feet.FootCounts]) -> feet.FootCounts:
 
 
 def realism_figures(
-    out: Sequence[np.ndarray], src: Sequence[np.ndarray], body: np.ndarray, ground: float
+    out: Sequence[np.ndarray],
+    src: Sequence[Sequence[np.ndarray]],
+    body: np.ndarray,
+    ground: float,
 ) -> dict[str, Any]:
     """Fréchet ratio, precision and recall of the output motions; the half-vs-half floor and
-    figures; each clip's held-out precision (20-fps metre positions)."""
-    feats = [realism.frame_features(p, body, ground) for p in src]
-    scales = realism.group_scales(feats)
-    dense = [realism.windows(f, scales, stride=1) for f in feats]  # Fréchet: every window
-    sparse = [realism.windows(f, scales) for f in feats]  # k-NN manifolds: every STRIDE-th
-    lengths = [len(p) for p in src]
+    figures; each clip's held-out precision (20-fps metre positions; a clip: its pieces)."""
+    feats = [[realism.frame_features(q, body, ground) for q in pieces] for pieces in src]
+    scales = realism.group_scales([f for fs in feats for f in fs])
+
+    def per_clip(stride: int) -> list[np.ndarray]:  # no window spans two pieces
+        return [np.concatenate([realism.windows(f, scales, stride) for f in fs]) for fs in feats]
+
+    dense = per_clip(1)  # Fréchet: every window
+    sparse = per_clip(realism.STRIDE)  # k-NN manifolds: every STRIDE-th
+    lengths = [sum(len(q) for q in pieces) for pieces in src]
     splits = [realism.halves(lengths, s) for s in range(realism.SPLITS)]
     if len(src) == 1:  # one clip: split it at its middle window
         dense, sparse = _split(dense[0]), _split(sparse[0])
