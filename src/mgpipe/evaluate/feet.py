@@ -1,4 +1,4 @@
-"""Feet as the motion-generation literature measures them (docs/design.md §5.1), on joints.
+"""Feet as the motion-generation literature measures them (docs/design.md §6), on joints.
 
 These figures use no contact label of ours: they judge the cleanup instead of repeating its rule.
 Everything runs on global joint positions in metres resampled to 20 fps (``resample``), the rate

@@ -1,5 +1,5 @@
 """Distribution realism: is the output's motion, 0.5 s at a time, motion the sources contain?
-(docs/design.md §5.1)
+(docs/design.md §6)
 
 Features, per frame of the 20-fps metre positions (``feet.resample``), all in the body's facing
 frame so that neither where the motion is nor where it heads matters:

@@ -1,5 +1,5 @@
 """The headline quality figures of ``mgpipe metrics``: the literature's feet and realism measures
-(``feet``, ``realism``) for the output and for the sources, and their ratios (docs/design.md §5.1).
+(``feet``, ``realism``) for the output and for the sources, and their ratios (docs/design.md §6).
 
 Sources are summarised twice: *median clip* (each clip scored alone: real capture of ordinary
 quality is the bar) and *pooled* (all source frames at once; for realism, the half of the
