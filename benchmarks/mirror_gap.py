@@ -195,7 +195,62 @@ def main() -> int:
             "  actor's mean-posture asymmetry (angle between a bone's mean rotation and its "
             "partner's mirrored, deg): " + ", ".join(f"{a}/{b} {x:.1f}" for x, a, b in asym[:8])
         )
+        remedies(seg, plan, q, qm, last, first, plain, mirr, pp_other, mp_min, n_plain)
     return 0
+
+
+def remedies(seg, plan, q, qm, last, first, plain, mirr, pp_other, mp_min, n_plain) -> None:
+    """What two remedies would leave of the gap: (1) the hand bones (hand, fingers, thumb)
+    weighted 0 in the metric; (2) a mirror of each bone's motion about the actor's own mean
+    posture, ``q'_k = q̄_k · m̄_k⁻¹ · mirror(q_j)`` (k the partner of j, m̄_k the mean of the
+    mirrored rotations), so a constant left-right offset of the actor is kept, not flipped."""
+    rig = seg.rig
+    nj = rig.n_joints
+    fixed = qm.copy()
+    for k in range(1, nj):
+        if rig.rot_dofs[k]:
+            mk = Rotation.from_quat(qm[:, k])
+            own = Rotation.from_quat(q[:, k]).mean()
+            fixed[:, k] = (own * mk.mean().inv() * mk).as_quat()
+    lq = seg.local_rotations.copy()  # the corrected mirrors in place of the stored ones
+    off = seg.clip_offset
+    at = 0
+    for c in range(n_plain):
+        n = off[c + 1] - off[c]
+        lq[off[c + n_plain] : off[c + n_plain] + n, 1:] = fixed[at : at + n, 1:]
+        at += n
+    w = np.array([1.0 if (j == 0 or rig.rot_dofs[j]) else 0.0 for j in range(nj)])
+    hands = np.array([any(h in n for h in ("hand", "finger", "thumb")) for n in rig.names])
+    w_nohand = np.where(hands, 0.0, w)
+    axis = rig.axes[0]
+
+    def angles(qq, ra, rb):  # (len(ra), len(rb), J) mean angle over the window, deg
+        a, b = qq[ra].copy(), qq[rb].copy()
+        a[..., 0, :], b[..., 0, :] = root_tilt(a[..., 0, :], axis), root_tilt(b[..., 0, :], axis)
+        dot = np.abs(np.einsum("iwjc,kwjc->ikwj", a, b)).clip(0, 1)
+        return np.degrees(2 * np.arccos(dot)).mean(axis=2)
+
+    out = {"check": [], "no hands": [], "posture-kept mirror": [], "both": []}
+    for a in range(0, len(mirr), 16):
+        mi = mirr[a : a + 16]
+        orig = angles(seg.local_rotations, last[mi], first[plain])
+        new = angles(lq, last[mi], first[plain])
+        out["check"].append((orig @ w / w.sum()).min(axis=1))
+        out["no hands"].append((orig @ w_nohand / w_nohand.sum()).min(axis=1))
+        out["posture-kept mirror"].append((new @ w / w.sum()).min(axis=1))
+        out["both"].append((new @ w_nohand / w_nohand.sum()).min(axis=1))
+    same = seg.seg_clip[plain][:, None] == seg.seg_clip[plain][None, :]
+    pp = []
+    for a in range(0, len(plain), 16):
+        d = angles(seg.local_rotations, last[plain[a : a + 16]], first[plain]) @ w_nohand
+        pp.append(np.where(same[a : a + 16], np.inf, d / w_nohand.sum()).min(axis=1))
+    chk = np.concatenate(out.pop("check"))
+    print(
+        "  remedies, mirrored → nearest plain (median [p10–p90]; recomputed metric within "
+        f"{np.abs(chk - mp_min).max():.1g} of the stored): as built {_q(mp_min)}; "
+        + "; ".join(f"{k} {_q(np.concatenate(v))}" for k, v in out.items())
+        + f"; plain → plain other clip {_q(pp_other)}, without hands {_q(np.concatenate(pp))}"
+    )
 
 
 def _renumber(nat: np.ndarray, keep: np.ndarray) -> np.ndarray:

@@ -45,9 +45,10 @@ def main() -> int:
     ap.add_argument("--seeds", default="0-4")
     ap.add_argument("--frames", type=int, default=7200)
     ap.add_argument("--work", default="/tmp/quality_table")
+    ap.add_argument("--mirror", action="store_true", help="graphs with segment.mirror")
     args = ap.parse_args()
     for name in args.datasets.split(","):
-        seg, graph, summary, _ = build(name, Path(args.work), False)
+        seg, graph, summary, _ = build(name, Path(args.work), args.mirror)
         nb, mpu = seg.blend, seg.meters_per_unit
         k = np.arange(nb)
         last = (seg.seg_row_stop - nb)[:, None] + k
@@ -63,7 +64,8 @@ def main() -> int:
         )
         speeds = np.linalg.norm(np.concatenate([v_end, v_start]), axis=1)
         print(
-            f"\n{name}: {tr.sum()} transition edges; source root speed median "
+            f"\n{name}{' (mirror)' if args.mirror else ''}: {tr.sum()} transition edges; "
+            "source root speed median "
             f"{np.median(speeds):.2f} m/s; |Δ speed| median {np.median(ds):.2f}, p90 "
             f"{np.percentile(ds, 90):.2f}, max {ds.max():.2f} m/s; |Δ velocity| median "
             f"{np.median(dv):.2f}, p90 {np.percentile(dv, 90):.2f}, max {dv.max():.2f} m/s"
@@ -99,6 +101,11 @@ def main() -> int:
         rho_s = spearmanr(r[:, 1], over).statistic
         past = r[:, 2] > ref
         hi = r[:, 0] > np.percentile(r[:, 0], 90)
+        # the blend mixes two root paths that drift apart at Δv: the extra step is about
+        # max(Δw) · |Δv| · (Nb − 1) / 2 / fps, max(Δw) = π / (2 (Nb − 1)) for the report's weights
+        theory = np.pi / (2 * (nb - 1)) * (nb - 1) / 2 / seg.fps * 1000  # mm per m/s
+        slope = float(np.sum(r[:, 0] * over) / np.sum(r[:, 0] ** 2)) * 1000
+        print(f"  overshoot per m/s of |Δv|: fit {slope:.2f} mm/frame, blend theory {theory:.2f}")
         print(
             f"  walks: {len(r)} blends; overshoot (blend max step − sides' max) median "
             f"{np.median(over) * 1000:.2f} mm/frame, p90 {np.percentile(over, 90) * 1000:.2f}, "
