@@ -14,6 +14,7 @@ speed under 0.5 m/s (central difference at 20 fps). Per (foot, frame):
   not LS      share of the labelled ones that are not low-and-slow
   frames LS   share of frames with a foot low-and-slow; LS unlabelled: of them, the share with
               no foot labelled
+  own …       the same (foot figures) with each clip's own ground instead of the pooled one
 """
 
 from __future__ import annotations
@@ -31,6 +32,9 @@ from mgpipe.motion.contacts import clip_contacts
 from mgpipe.motion.kinematics import Rig, motion_positions
 
 FPS = 120.0
+# CMU 09 split by what its clips are: eleven 1.1-s runs at 3.5 m/s, and 09_12, a 16-s walk
+DATASETS["cmu09_runs"] = (DATASETS["cmu09"][0], "09.asf", ["09_0?.amc", "09_1[01].amc"])
+DATASETS["cmu09_walk"] = (DATASETS["cmu09"][0], "09.asf", ["09_12.amc"])
 
 
 def agreement(name: str) -> dict[str, float] | None:
@@ -56,6 +60,13 @@ def agreement(name: str) -> dict[str, float] | None:
         out[f"{kind} labelled"] = ours.mean()
         out[f"{kind} missed"] = (ls & ~ours).sum() / max(ls.sum(), 1)
         out[f"{kind} not LS"] = (ours & ~ls).sum() / max(ours.sum(), 1)
+    own = np.concatenate(  # the rule with each clip's own ground (floors differ by clip)
+        [feet.low_and_slow(p, fj, feet.ground_height(glitch_free(p), fj)) for p, _ in clips]
+    )
+    ours = lab.any(axis=2)
+    out["own LS"] = own.mean()
+    out["own missed"] = (own & ~ours).sum() / max(own.sum(), 1)
+    out["own not LS"] = (ours & ~own).sum() / max(ours.sum(), 1)
     any_ls = ls.any(axis=1)
     out["frames LS"] = any_ls.mean()
     out["LS unlabelled"] = (any_ls & ~lab.any(axis=(1, 2))).sum() / max(any_ls.sum(), 1)
@@ -64,7 +75,11 @@ def agreement(name: str) -> dict[str, float] | None:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--datasets", default=DEFAULT, help=f"any of {','.join(DATASETS)}")
+    ap.add_argument(
+        "--datasets",
+        default=DEFAULT.replace("cmu09", "cmu09,cmu09_runs,cmu09_walk"),
+        help=f"any of {','.join(DATASETS)}",
+    )
     args = ap.parse_args()
     keys = [
         "LS",
@@ -76,6 +91,9 @@ def main() -> int:
         "toe not LS",
         "frames LS",
         "LS unlabelled",
+        "own LS",
+        "own missed",
+        "own not LS",
     ]
     print(f"{'dataset':18s}{'frames':>8s}" + "".join(f"{k:>14s}" for k in keys))
     for name in args.datasets.split(","):

@@ -7,10 +7,12 @@ Run: nice -n 10 python benchmarks/threshold_ceiling.py [--datasets cmu09,walk,â€
 Per dataset (graphs as ``quality_table.py`` builds them): the auto threshold, the share of all
 off-diagonal pairs under it, its quantile part ``t_q`` alone (``auto_coverage`` 0), and per
 segment the distance to its nearest segment of *another* clip (``d_ij`` from i's end into j's
-start). Ceilings ``c`` = the median and the 75th percentile of that nearest-other-clip distance;
-each graph is then built at ``t = max(t_q, min(auto, c))`` (the ceiling caps only what the
-coverage search adds). For each graph: SCC share, transitions per segment, and default walks
-(cleanup off): transitions per step, blended share, GMD skating ratio, precision and recall.
+start), and of each natural successor ``d(i, i+1)`` (the cost of the real continuation).
+Ceilings ``c``: the natural successors' 90th percentile, twice it, and the median nearest
+other-clip distance; each graph is built at ``t = max(t_q, min(auto, c))`` (the ceiling caps
+only what the coverage search adds). For each graph: SCC share, transitions per segment, and
+default walks (cleanup off): transitions per step, blended share, GMD skating ratio, precision
+and recall, clips visited.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pathlib import Path
 import numpy as np
 from quality_table import build, parse_seeds, plain_sources
 
+from mgpipe.core.errors import InputError
 from mgpipe.evaluate.standard import standard_metrics
 from mgpipe.graph.build import build_graph, offdiagonal_sample, write_graph
 from mgpipe.graph.distance import open_distances
@@ -75,29 +78,48 @@ def main() -> int:
         tmp = Path(args.work) / name / "ceiling.graphml"
         vals = offdiagonal_sample(d)
         t_auto = g["threshold"]
-        t_q = build_graph(d, seg, threshold="auto", auto_coverage=0.0).threshold
+        n = seg.n
+        t_q = float(np.quantile(vals, min(0.003, 10 / max(n - 1, 1))))
         other = seg.seg_clip[:, None] != seg.seg_clip[None, :]
         near = np.where(other, d, np.inf).min(axis=1)
-        near = near[np.isfinite(near)]
+        nat = seg.natural_next()
+        natural = d[np.flatnonzero(nat >= 0), nat[nat >= 0]]
+        sizes = np.bincount(seg.seg_clip)
+        long = sizes[seg.seg_clip] > 2 * np.median(sizes)  # segments of the long clips
+        finite = np.isfinite(near)
         print(
-            f"\n{name}: {seg.n} segments in {len(seg.clip_names)} clips (median "
-            f"{np.median(np.bincount(seg.seg_clip)):.0f} segments a clip); auto threshold "
-            f"{t_auto:.2f} ({g['threshold_rule']}), {np.searchsorted(vals, t_auto) / vals.size:.1%}"
-            f" of all pairs under it; t_q {t_q:.2f}; nearest other-clip segment: median "
-            f"{np.median(near):.2f}, p75 {np.percentile(near, 75):.2f}, p90 "
-            f"{np.percentile(near, 90):.2f}"
+            f"\n{name}: {n} segments in {len(seg.clip_names)} clips (median "
+            f"{np.median(sizes):.0f} segments a clip); auto threshold {t_auto:.2f} "
+            f"({g['threshold_rule']}), {np.searchsorted(vals, t_auto) / vals.size:.1%} of all "
+            f"pairs under it; t_q {t_q:.2f}; natural successor d(i, i+1): median "
+            f"{np.median(natural):.2f}, p90 {np.percentile(natural, 90):.2f}; nearest segment of "
+            f"another clip: median {np.median(near[finite]):.2f}, p75 "
+            f"{np.percentile(near[finite], 75):.2f}"
+            + (
+                f" (segments of long clips {np.median(near[finite & long]):.2f}, of the others "
+                f"{np.median(near[finite & ~long]):.2f})"
+                if long.any() and (~long).any()
+                else ""
+            )
         )
         for label, c in (
             ("auto", np.inf),
-            ("ceiling p50", np.median(near)),
-            ("ceiling p75", np.percentile(near, 75)),
+            ("natural p90", np.percentile(natural, 90)),
+            ("2x nat p90", 2 * np.percentile(natural, 90)),
+            ("other p50", np.median(near[finite])),
         ):
             t = max(t_q, min(t_auto, c))
-            r = build_graph(d, seg, threshold=float(t))
+            head = (
+                f"  {label:12s} t {t:5.2f} ({np.searchsorted(vals, t) / vals.size:6.2%} of pairs): "
+            )
+            try:
+                r = build_graph(d, seg, threshold=float(t))
+            except InputError as err:
+                print(head + f"no graph ({err})", flush=True)
+                continue
             s = r.summary
             print(
-                f"  {label:12s} t {t:5.2f} ({np.searchsorted(vals, t) / vals.size:6.2%} of pairs): "
-                f"SCC {s['scc_fraction']:.0%}, {s['transitions'] / max(s['nodes'], 1):.1f} "
+                head + f"SCC {s['scc_fraction']:.0%}, {s['transitions'] / max(s['nodes'], 1):.1f} "
                 f"transitions/segment; walks: {walks(seg, r, seeds, args.frames, sources, tmp)}",
                 flush=True,
             )
