@@ -8,7 +8,7 @@ import pytest
 from conftest import dataset_files
 
 from mgpipe.evaluate import feet, realism
-from mgpipe.evaluate.standard import glitch_free, standard_metrics
+from mgpipe.evaluate.standard import glitch_free, glitches, standard_metrics
 from mgpipe.io.acclaim import parse_amc, parse_asf
 from mgpipe.motion.kinematics import Rig, motion_positions
 
@@ -186,5 +186,6 @@ def test_a_source_is_cut_at_a_capture_glitch():
     p[:, :, 0] += 3.0
     p[:2] = 0.0  # CMU 09_10: the first frames at the origin, then a jump
     pieces = glitch_free(p)
-    assert [len(q) for q in pieces] == [2, 48]
+    assert [len(q) for q in pieces] == [2, 48] and glitches(p).tolist() == [1]
+    assert [len(q) for q in glitch_free(p[1:])] == [48]  # a piece of one frame is dropped
     assert len(glitch_free(two_feet(50, (1.0, 1.0), 0.02))) == 1  # 1 m/s: no glitch

@@ -41,14 +41,15 @@ def standard_metrics(
         return {}
     outs = [output] if isinstance(output, np.ndarray) else list(output)
     out = [feet.resample(p, fps, meters_per_unit) for p in outs]
-    src = [glitch_free(feet.resample(p, fps, meters_per_unit)) for _, p in sources]
+    resampled = [feet.resample(p, fps, meters_per_unit) for _, p in sources]
+    src = [glitch_free(p) for p in resampled]
     ground = feet.ground_height([q for pieces in src for q in pieces], fj)
     counts = [_pool([feet.foot_counts(q, fj, ground) for q in pieces]) for pieces in src]
     per_clip = [{"name": n, **c.figures()} for (n, _), c in zip(sources, counts)]
     report: dict[str, Any] = {
         "rate_fps": feet.RATE,
         "ground_m": ground,
-        "source_glitches": sum(len(pieces) - 1 for pieces in src),
+        "source_glitches": int(sum(glitches(p).size for p in resampled)),
         "output": _pool([feet.foot_counts(p, fj, ground) for p in out]).figures(),
         "sources": per_clip,
         "sources_pooled": _pool(counts).figures(),
@@ -75,9 +76,14 @@ def glitch_free(p: np.ndarray, rate: float = feet.RATE) -> list[np.ndarray]:
     """A source motion (metres) cut where its root moves faster than ``MAX_ROOT_SPEED`` in one
     step (no pelvis does: a capture glitch, e.g. CMU 09_10's first frames at the origin), pieces
     of one frame dropped. The output is never cut: a jump there is a defect to be seen."""
-    step = np.linalg.norm(np.diff(p[:, 0], axis=0), axis=-1) * rate
-    pieces = np.split(p, np.flatnonzero(step > MAX_ROOT_SPEED) + 1)
+    pieces = np.split(p, glitches(p, rate) + 1)
     return [q for q in pieces if len(q) > 1] or [p]
+
+
+def glitches(p: np.ndarray, rate: float = feet.RATE) -> np.ndarray:
+    """Frames k of a motion (metres) whose root step k → k+1 is faster than ``MAX_ROOT_SPEED``."""
+    step = np.linalg.norm(np.diff(p[:, 0], axis=0), axis=-1) * rate
+    return np.flatnonzero(step > MAX_ROOT_SPEED)
 
 
 def _pool(counts: Sequence[feet.FootCounts]) -> feet.FootCounts:
@@ -190,6 +196,7 @@ def format_standard(rep: dict[str, Any]) -> str:
         f"joints; Fréchet {d['frechet']:.3g} / floor {d['frechet_floor']:.3g} (two halves of the "
         f"sources by clip; {d['dims']} components, {d['explained']:.0%} of the variance); "
         f"k = {realism.K} manifolds over {d['windows_output']} output and {d['windows_sources']} "
-        "source windows of 0.5 s; sources median precision: each clip held out"
+        "source windows of 0.5 s; sources median precision: each clip held out; capture "
+        f"glitches cut in the sources: {rep.get('source_glitches', 0)}"
     )
     return "\n".join(lines)
