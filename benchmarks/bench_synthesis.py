@@ -23,7 +23,7 @@ from mgpipe.graph.distance import compute_distances
 from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import read_segments, write_segments
 from mgpipe.io.amc import write_amc
-from mgpipe.io.bvh import write_bvh
+from mgpipe.io.bvhwrite import write_bvh
 from mgpipe.io.store import convert
 from mgpipe.motion.blend import align, blend, blend_weights
 from mgpipe.synth.assembly import assemble

@@ -10,7 +10,8 @@ from scipy.spatial.transform import Rotation
 from mgpipe.cli.main import main
 from mgpipe.io.amc import parse_amc
 from mgpipe.io.asf import parse_asf
-from mgpipe.io.bvh import read_bvh, write_bvh
+from mgpipe.io.bvh import read_bvh
+from mgpipe.io.bvhwrite import write_bvh
 from mgpipe.io.store import convert
 from mgpipe.motion.kinematics import Rig, forward_kinematics, motion_to_pose
 

@@ -13,6 +13,8 @@ ROTATION_DOFS = ("rx", "ry", "rz")
 TRANSLATION_DOFS = ("tx", "ty", "tz")
 ALL_DOFS = ROTATION_DOFS + TRANSLATION_DOFS + ("l",)
 ROOT = "root"
+#: The foot bones (ankle → ball) of a CMU skeleton: contacts, cleanup and metrics use them.
+CMU_FEET = ("lfoot", "rfoot")
 
 
 @dataclass
@@ -79,6 +81,16 @@ class Skeleton:
     def meters_per_unit(self) -> float:
         """ASF ``length`` is the multiplier applied to inches: 0.45 ⇒ 1 unit = 0.0254/0.45 m."""
         return 0.0254 / self.length_unit
+
+    @property
+    def feet(self) -> tuple[str, str] | None:
+        """The foot bones (each from the ankle to the ball): a rig's ``feet L R`` documentation
+        line (BVH rigs write one, ``feet none`` for no feet: ``mgpipe.io.bvhrig``), else CMU's."""
+        for line in self.documentation.split("\n"):
+            toks = line.split()
+            if toks[:1] == ["feet"]:
+                return (toks[1], toks[2]) if len(toks) == 3 else None
+        return CMU_FEET
 
     @property
     def sha256(self) -> str:

@@ -31,7 +31,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from ..motion.contacts import contact_points
+from ..motion.contacts import FEET, contact_points
 
 RATE = 20.0  # fps of every figure here
 CONTACT_HEIGHT_M = 0.05
@@ -58,10 +58,12 @@ def resample(
     return p[i0] * (1.0 - w) + p[i1] * w
 
 
-def foot_joints(joint_names: Sequence[str], parents: np.ndarray) -> np.ndarray | None:
+def foot_joints(
+    joint_names: Sequence[str], parents: np.ndarray, feet: Sequence[str] | None = FEET
+) -> np.ndarray | None:
     """(2, 2) joint indices [[l ankle, l toe base], [r ankle, r toe base]], or None without
-    ``lfoot``/``rfoot`` (the contact points of ``mgpipe.motion.contacts``)."""
-    return contact_points(joint_names, parents)
+    the foot bones ``feet`` (the contact points of ``mgpipe.motion.contacts``)."""
+    return contact_points(joint_names, parents, feet)
 
 
 def lowest_foot(p: np.ndarray, feet: np.ndarray) -> np.ndarray:

@@ -142,6 +142,7 @@ def motion_metrics(
     fps: float,
     meters_per_unit: float,
     facing: np.ndarray | None = None,
+    feet: Sequence[str] | None = FEET,
 ) -> dict[str, float]:
     """Smoothness and skating figures of one motion (positions: F × J × 3, ASF units); with the
     root's facing angles (F,) also its left and right turns."""
@@ -163,8 +164,8 @@ def motion_metrics(
         acc = joint_accelerations(positions, fps, meters_per_unit)
         out["accel_max"] = float(acc.max())
         out["accel_p999"] = float(np.percentile(acc, 99.9))
-        if all(foot in joint_names for foot in FEET):  # skeletons without the CMU feet: no skating
-            contact, speed = foot_contact(positions, joint_names, fps, meters_per_unit)
+        if feet and all(foot in joint_names for foot in feet):  # without feet: no skating
+            contact, speed = foot_contact(positions, joint_names, fps, meters_per_unit, feet)
             contact_speed = speed[contact]
             out["contact_fraction"] = float(contact.mean())
             out["skating"] = float(contact_speed.mean()) if contact_speed.size else 0.0
@@ -181,10 +182,11 @@ def planted_skating(
     parents: np.ndarray,
     fps: float,
     meters_per_unit: float,
+    feet: Sequence[str] | None = FEET,
 ) -> tuple[float, float]:
     """Mean and 95th percentile horizontal speed (m/s) of the labelled points (``labels``
     (F, 2, 2) from ``mgpipe.motion.contacts``) over interior frames; NaN without contact points."""
-    idx = contact_points(joint_names, parents)
+    idx = contact_points(joint_names, parents, feet)
     f = positions.shape[0]
     if idx is None or f < 3:
         return float("nan"), float("nan")
@@ -249,11 +251,13 @@ def evaluate(
         roots.append(positions[:, 0, ::2] * mpu)
         kept.append((name, positions))
         facing = root_facing(root_global(root_local, rig.axes[0]))
-        m = motion_metrics(positions, rig.names, fps, mpu, facing)
+        m = motion_metrics(positions, rig.names, fps, mpu, facing, rig.feet)
         if lab is None:
-            lab = labels[name] = clip_contacts(positions, rig.names, rig.parents, fps, mpu)
+            lab = labels[name] = clip_contacts(
+                positions, rig.names, rig.parents, fps, mpu, feet=rig.feet
+            )
         m["skating_planted"], m["skating_planted_p95"] = planted_skating(
-            positions, lab, rig.names, rig.parents, fps, mpu
+            positions, lab, rig.names, rig.parents, fps, mpu, rig.feet
         )
         return m
 
@@ -276,7 +280,8 @@ def evaluate(
         },
         "fps": fps,
         "meters_per_unit": mpu,
-        "contact_rule": f"{'/'.join(FEET)} end height <= {LOW_PERCENTILE:g}th "
+        "contact_rule": f"{'/'.join(rig.feet or ('(no feet)',))} end height <= "
+        f"{LOW_PERCENTILE:g}th "
         f"percentile + {CONTACT_MARGIN_M} m and |v_y| <= "
         f"{CONTACT_VSPEED_MPS} m/s",
         "contact_rule_planted": DEFAULT_RULE.describe(),
@@ -303,7 +308,9 @@ def evaluate(
     if rows is not None:
         out.update(path_metrics(rows))
     report["output"] = {"name": Path(output).name, **out}
-    report["standard"] = standard_metrics(kept[-1][1], kept[:-1], rig.names, rig.parents, fps, mpu)
+    report["standard"] = standard_metrics(
+        kept[-1][1], kept[:-1], rig.names, rig.parents, fps, mpu, rig.feet
+    )
     if report["sources"]:
         report["turn_balance"] = {
             "output_left_deg": out["turn_left_deg"],

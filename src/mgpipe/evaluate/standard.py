@@ -31,11 +31,12 @@ def standard_metrics(
     parents: np.ndarray,
     fps: float,
     meters_per_unit: float,
+    foot_bones: Sequence[str] | None = feet.FEET,
 ) -> dict[str, Any]:
     """Figures of ``output`` (one motion, or several pooled: no window spans two) and of each
     source ((F, J, 3) positions in ASF units, all on one skeleton at ``fps``); empty without
     feet (``feet.foot_joints``) or sources."""
-    fj = feet.foot_joints(joint_names, parents)
+    fj = feet.foot_joints(joint_names, parents, foot_bones)
     body = realism.body_joints(joint_names, parents)
     if fj is None or body is None or not sources:
         return {}

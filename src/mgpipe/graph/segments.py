@@ -250,9 +250,12 @@ def _write_frames(h5, clips: list[Clip]) -> None:
     write_dataset(h5, "local_rotations", np.concatenate([c.local_rotations for c in clips]), True)
     write_dataset(h5, "positions", np.concatenate([c.positions for c in clips]), True)
     # contact labels, computed per clip (never across a clip boundary): mgpipe.motion.contacts
-    parents = Rig.from_skeleton(c0.skeleton).parents
+    rig = Rig.from_skeleton(c0.skeleton)
     mpu = c0.skeleton.meters_per_unit
-    labels = [clip_contacts(c.positions, c.joint_names, parents, c.fps, mpu) for c in clips]
+    labels = [
+        clip_contacts(c.positions, c.joint_names, rig.parents, c.fps, mpu, feet=rig.feet)
+        for c in clips
+    ]
     write_dataset(h5, "contacts", np.concatenate(labels).astype(np.uint8), True)
     h5.attrs["contact_rule"] = DEFAULT_RULE.describe()
 

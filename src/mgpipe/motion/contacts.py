@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-FEET = ("lfoot", "rfoot")
+FEET: tuple[str, str] | None = ("lfoot", "rfoot")  # CMU's; a rig says its own (Rig.feet)
 POINTS = ("heel", "toe")
 CONTACT_PENALTY = 4.0  # graph --contact-aware: d' = d·(1 + 4·mismatch share)
 
@@ -60,15 +60,18 @@ class ContactRule:
 DEFAULT_RULE = ContactRule()
 
 
-def contact_points(joint_names: Sequence[str], parents: np.ndarray) -> np.ndarray | None:
+def contact_points(
+    joint_names: Sequence[str], parents: np.ndarray, feet: Sequence[str] | None = FEET
+) -> np.ndarray | None:
     """(2, 2) joint indices whose *positions* are [[l heel, l toe], [r heel, r toe]], or None.
 
     Positions are bone ends, so the heel (start of the foot bone) is the position of its parent.
+    ``feet``: the foot bones (``Rig.feet``; None: no feet).
     """
     names = list(joint_names)
-    if not all(f in names for f in FEET):
+    if feet is None or not all(f in names for f in feet):
         return None
-    foot = [names.index(f) for f in FEET]
+    foot = [names.index(f) for f in feet]
     return np.array([[int(parents[j]), j] for j in foot], dtype=np.int64)
 
 
@@ -173,11 +176,12 @@ def clip_contacts(
     fps: float,
     meters_per_unit: float,
     rule: ContactRule = DEFAULT_RULE,
+    feet: Sequence[str] | None = FEET,
 ) -> np.ndarray:
     """(F, 2, 2) bool labels [frame, foot (l, r), point (heel, toe)] of one clip's positions
-    (F, J, 3) in ASF units; all False for a skeleton without ``lfoot``/``rfoot``."""
+    (F, J, 3) in ASF units; all False for a skeleton without its ``feet``."""
     f = positions.shape[0]
-    idx = contact_points(joint_names, parents)
+    idx = contact_points(joint_names, parents, feet)
     if idx is None:
         return np.zeros((f, 2, 2), dtype=bool)
     pts = positions[:, idx.reshape(-1)] * meters_per_unit

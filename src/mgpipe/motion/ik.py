@@ -62,10 +62,13 @@ class Leg:
     foot: int
 
 
-def find_legs(rig: Rig, feet: tuple[str, str] = ("lfoot", "rfoot")) -> list[Leg] | None:
-    """Both legs, or None if a skeleton lacks the feet or their bones do not have the dofs the
-    solve needs (femur 3 rotation dofs, tibia ≥ 1, foot ≥ 2)."""
+def find_legs(rig: Rig, feet: tuple[str, str] | None = None) -> list[Leg] | None:
+    """Both legs (of ``feet``, default the rig's), or None if a skeleton lacks the feet or their
+    bones do not have the dofs the solve needs (femur 3 rotation dofs, tibia ≥ 1, foot ≥ 2)."""
     names = rig.names
+    feet = feet or rig.feet
+    if feet is None:
+        return None
     legs = []
     for f in feet:
         if f not in names:

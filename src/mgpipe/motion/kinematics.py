@@ -14,7 +14,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..core.errors import InputError
-from ..core.skeleton import ROOT, Motion, Skeleton
+from ..core.skeleton import CMU_FEET, ROOT, Motion, Skeleton
 from .rotations import Unwrap, euler_matrices, quats_to_angles
 
 
@@ -27,6 +27,7 @@ class Rig:
     offsets: np.ndarray  # (J, 3) direction · length, global rest frame
     axes: np.ndarray  # (J, 3, 3) C: the bone's axis frame
     rot_dofs: list[str]  # per joint, rotation dof axes in channel order, e.g. "xyz", "xz", ""
+    feet: tuple[str, str] | None = CMU_FEET  # the foot bones (``Skeleton.feet``)
 
     @classmethod
     def from_skeleton(cls, skel: Skeleton) -> Rig:
@@ -54,7 +55,14 @@ class Rig:
                     f"found {' '.join(b.dof)} (translating bones are not supported)",
                 )
             rot_dofs.append("".join(d[1] for d in b.dof))
-        return cls(names=names, parents=parents, offsets=offsets, axes=axes, rot_dofs=rot_dofs)
+        return cls(
+            names=names,
+            parents=parents,
+            offsets=offsets,
+            axes=axes,
+            rot_dofs=rot_dofs,
+            feet=skel.feet,
+        )
 
     @property
     def n_joints(self) -> int:

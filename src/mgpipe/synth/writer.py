@@ -66,13 +66,13 @@ class MotionWriter:
         self.segments, self.fmt, self.n_frames, self.note = segments, fmt, n_frames, note
         self.rig = segments.rig
         self.unwraps: dict[str, Unwrap] = {}
-        from ..io.bvh import DegreeUnwrap
+        from ..io.bvhwrite import DegreeUnwrap
 
         self.degree_unwrap = DegreeUnwrap()
 
     def head(self) -> bytes:
         if self.fmt == "bvh":
-            from ..io.bvh import bvh_header
+            from ..io.bvhwrite import bvh_header
 
             return bvh_header(self.segments.skeleton, self.n_frames, self.segments.fps)
         tpl = dataclasses.replace(
@@ -82,7 +82,7 @@ class MotionWriter:
 
     def frames(self, chunk: Frames) -> bytes:
         if self.fmt == "bvh":
-            from ..io.bvh import bvh_rows
+            from ..io.bvhwrite import bvh_rows
 
             return bvh_rows(
                 self.rig, chunk.root_translation, chunk.local_rotations, unwrap=self.degree_unwrap

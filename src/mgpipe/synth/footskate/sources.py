@@ -48,7 +48,7 @@ def cleanup_bounds(segments: Segments) -> tuple[list[np.ndarray], np.ndarray | N
     (``source_floor``; None for a skeleton without contact points)."""
     rig = segments.rig
     limits = source_limits(rig, dof_limits(segments.skeleton, rig), segments.local_rotations)
-    idx = contact_points(rig.names, rig.parents)
+    idx = contact_points(rig.names, rig.parents, rig.feet)
     floor = None if idx is None else source_floor(segments.positions, segment_labels(segments), idx)
     return limits, floor
 
@@ -67,6 +67,7 @@ def segment_labels(segments: Segments) -> np.ndarray:
                 segments.parents,
                 segments.fps,
                 segments.meters_per_unit,
+                feet=segments.rig.feet,
             )
             for a, b in zip(off[:-1], off[1:])
         ]

@@ -46,7 +46,7 @@ def plot_contacts(inp: RenderInputs, out: str | os.PathLike) -> Path:
     seg = inp.seg
     fig = new_figure(FIGSIZE["contacts"])
     axes = fig.subplots(2, 1)
-    idx = contact_points(seg.joint_names, seg.parents)
+    idx = contact_points(seg.joint_names, seg.parents, seg.rig.feet)
     if idx is None or seg.contacts is None:
         for ax in axes:
             ax.text(0.5, 0.5, "no lfoot/rfoot in this skeleton: no contacts", ha="center")
