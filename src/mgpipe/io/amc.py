@@ -314,3 +314,20 @@ def amc_first_frame_bones(path: str | os.PathLike, max_lines: int = 400) -> list
         if tok:
             bones.append(tok)
     return bones
+
+
+#: The comment line that gives an AMC's frame rate (AMC has no field for it): ``# fps: 120``.
+#: mgpipe writes it into every AMC it makes (a synthesis, a clip from BVH) and reads it back.
+FPS_COMMENT = "# fps:"
+
+
+def amc_fps(header: list[str]) -> float | None:
+    """The frame rate an AMC's ``# fps:`` comment gives (None without one, or an unreadable one)."""
+    for line in header:
+        if line.startswith(FPS_COMMENT):
+            try:
+                fps = float(line[len(FPS_COMMENT) :].split()[0])
+            except (ValueError, IndexError):
+                return None
+            return fps if np.isfinite(fps) and fps > 0 else None
+    return None

@@ -25,8 +25,10 @@ import numpy as np
 
 from ..core.errors import InputError
 from ..core.skeleton import ROOT, Motion, Skeleton
+from .amc import FPS_COMMENT
 from .asf import parse_asf_text
 from .bvh import BVH, CHANNEL_NAMES, parse_hierarchy
+from .textformat import fps_text
 
 MARKER = "mgpipe-bvh-rig 1"
 #: Length units a BVH may be in: (name, ASF ``length`` = inches per unit … 0.0254 / metres).
@@ -334,12 +336,8 @@ def amc_template(skel: Skeleton, fps: float) -> Motion:
         bone_order=list(skel.amc_bones),
         frame_numbers=np.zeros(0, dtype=np.int64),
         angle_unit="deg",
-        header=[f"# fps: {fps_text(fps)}"],
+        header=[f"{FPS_COMMENT} {fps_text(fps)}"],
     )
-
-
-def fps_text(fps: float) -> str:
-    return np.format_float_positional(float(fps), unique=True, trim="-")
 
 
 def bvh_motion(bvh: BVH, skel: Skeleton, layout: Layout, fps: float) -> Motion:

@@ -76,6 +76,7 @@ def write_clip(
     subject: str | None = None,
     recorded_on: Skeleton | None = None,
     root_scale: float = 1.0,
+    source_format: str = "amc",
 ) -> None:
     """Compute FK once and store the clip with its raw channels and the skeleton (atomically).
 
@@ -118,6 +119,7 @@ def write_clip(
         attrs["fps"] = float(fps)
         attrs["n_frames"] = n_frames
         attrs["angle_unit"] = motion.angle_unit
+        attrs["source_format"] = source_format
         attrs["source_amc"] = Path(motion.path).name
         attrs["source_asf"] = Path(skeleton.path).name
         attrs["source_sha256"] = source_sha256 or file_sha256(motion.path)
@@ -183,6 +185,32 @@ def convert(
         )
     except MemoryError:
         raise too_large(amc, "AMC") from None
+
+
+def convert_bvh(
+    bvh: str | os.PathLike,
+    out: str | os.PathLike,
+    fps: float | None = None,
+    name: str | None = None,
+    subject: str | None = None,
+    meters_per_unit: float | None = None,
+    feet: tuple[str, str] | None = None,
+):
+    """One BVH file → one clip HDF5 on the equivalent of its hierarchy (``bvhrig``); fps from its
+    Frame Time unless given. Returns ``(RigChoice, fps)``: what was guessed, for the caller."""
+    from .bvh import read_bvh
+    from .bvhrig import bvh_fps, bvh_motion, rig_skeleton
+
+    try:
+        parsed = read_bvh(bvh)
+        skel, layout, choice = rig_skeleton(parsed, meters_per_unit, feet)
+        rate = check_positive(fps, "fps") if fps is not None else None
+        rate = rate or bvh_fps(parsed.frame_time, parsed.frame_time_text)
+        motion = bvh_motion(parsed, skel, layout, rate)
+        write_clip(out, skel, motion, fps=rate, name=name, subject=subject, source_format="bvh")
+    except MemoryError:
+        raise too_large(bvh, "BVH") from None
+    return choice, rate
 
 
 def open_clip_file(path: str | os.PathLike) -> H5Input:

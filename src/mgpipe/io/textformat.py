@@ -146,3 +146,8 @@ def format_table(values: np.ndarray, decimals: int) -> bytes:
     """Rows of space-separated numbers, one line per row."""
     values = np.asarray(values, dtype=float)
     return format_records([(values, decimals)], [(0, 0, values.shape[1]), b"\n"])
+
+
+def fps_text(fps: float) -> str:
+    """A frame rate as the shortest decimal that reads back as exactly it (``120``, ``29.97``)."""
+    return np.format_float_positional(float(fps), unique=True, trim="-")

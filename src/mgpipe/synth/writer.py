@@ -19,16 +19,19 @@ from .. import __version__
 from ..core.errors import InputError
 from ..core.skeleton import Motion
 from ..graph.segments import Segments
-from ..io.amc import format_amc_frames, format_amc_head
+from ..io.amc import FPS_COMMENT, format_amc_frames, format_amc_head
 from ..io.atomic import atomic_path, check_room, disk_full, disk_full_error
 from ..io.pathtable import format_path
+from ..io.textformat import fps_text
 from ..motion.kinematics import Rig, pose_to_channels
 from ..motion.rotations import Unwrap
 from .assembly import CHUNK_FRAMES, Frames, Synthesis
 from .walk import Steps, Walk
 
 AMC_DECIMALS = 6
-FORMATS = ("amc", "bvh")
+FORMATS = ("amc", "bvh", "glb")
+#: A glTF animation is one buffer, written at the end: frames it may hold (~0.5 GB on the CMU rig).
+GLB_MAX_FRAMES = 1_000_000
 
 
 def to_motion(
@@ -50,27 +53,57 @@ def to_motion(
 def amc_header(segments: Segments, note: str = "") -> list[str]:
     """The synthesized AMC's comment lines: the sources' and one naming mgpipe and ``note``."""
     tpl = segments.amc_template
-    return list(tpl.header) + [f"# mgpipe {__version__} synthesize{(' ' + note) if note else ''}"]
+    own = [h for h in tpl.header if not h.startswith(FPS_COMMENT)]
+    return own + [
+        f"{FPS_COMMENT} {fps_text(segments.fps)}",
+        f"# mgpipe {__version__} synthesize{(' ' + note) if note else ''}",
+    ]
 
 
 class MotionWriter:
-    """Pose chunks of one motion → the bytes of its AMC or BVH file, chunk after chunk.
+    """Pose chunks of one motion → the bytes of its AMC, BVH or glTF file, chunk after chunk.
 
     Angle unwrapping is carried across chunks, so the concatenated bytes equal a file written at
-    once (``to_motion`` + ``amc.format_amc``, or ``bvh.format_bvh``) bit for bit.
+    once (``to_motion`` + ``amc.format_amc``, or ``bvh.format_bvh``) bit for bit. A BVH rig's
+    BVH is written on its own hierarchy (``io.bvhrig``); a glTF file is made whole at ``tail``.
     """
 
     def __init__(self, segments: Segments, fmt: str, n_frames: int, note: str = "") -> None:
         if fmt not in FORMATS:
-            raise InputError.of_param("fmt", "expected amc or bvh", f"found {fmt!r}")
+            raise InputError.of_param("fmt", "expected amc, bvh or glb", f"found {fmt!r}")
+        if fmt == "glb" and n_frames > GLB_MAX_FRAMES:
+            raise InputError.of_param(
+                "n_frames",
+                f"expected at most {GLB_MAX_FRAMES:,} frames for a glTF file (one buffer)",
+                f"found {n_frames:,} (write .amc or .bvh, streamed)",
+            )
         self.segments, self.fmt, self.n_frames, self.note = segments, fmt, n_frames, note
         self.rig = segments.rig
         self.unwraps: dict[str, Unwrap] = {}
+        from ..io.bvhrig import RigBVHWriter, skeleton_layout
         from ..io.bvhwrite import DegreeUnwrap
 
         self.degree_unwrap = DegreeUnwrap()
+        layout = skeleton_layout(segments.skeleton) if fmt == "bvh" else None
+        self.rig_bvh = None if layout is None else RigBVHWriter(segments.skeleton, layout)
+        self.kept: list[Frames] = []
+
+    def tail(self) -> bytes:
+        """What follows the last chunk: the whole file for glTF, nothing otherwise."""
+        if self.fmt != "glb":
+            return b""
+        from ..io.gltf import format_glb
+
+        root_t = np.concatenate([c.root_translation for c in self.kept])
+        local = np.concatenate([c.local_rotations for c in self.kept])
+        self.kept = []
+        return format_glb(self.segments.skeleton, root_t, local, self.segments.fps)
 
     def head(self) -> bytes:
+        if self.fmt == "glb":
+            return b""
+        if self.rig_bvh is not None:
+            return self.rig_bvh.head(self.n_frames, self.segments.fps)
         if self.fmt == "bvh":
             from ..io.bvhwrite import bvh_header
 
@@ -81,6 +114,11 @@ class MotionWriter:
         return format_amc_head(tpl)
 
     def frames(self, chunk: Frames) -> bytes:
+        if self.fmt == "glb":
+            self.kept.append(chunk)
+            return b""
+        if self.rig_bvh is not None:
+            return self.rig_bvh.rows(chunk.root_translation, chunk.local_rotations)
         if self.fmt == "bvh":
             from ..io.bvhwrite import bvh_rows
 
@@ -281,6 +319,7 @@ def write_stream(
             rows.written(c)
             rows.release(written)
         rows.release(written, final=True)
+        _put(out, fh, writer.tail())
         _put(out, fh, None)  # flush here, where a full disk names the right file
         if tsv is not None:
             _put(*tsv, None)

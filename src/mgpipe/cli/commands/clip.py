@@ -1,4 +1,4 @@
-"""convert, export, info: between ASF/AMC files and the HDF5 clip store."""
+"""convert, export, info: between ASF/AMC or BVH files and the HDF5 clip store (and glTF out)."""
 
 from __future__ import annotations
 
@@ -11,15 +11,16 @@ from ..options import positive
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser("convert", help="one ASF/AMC clip → HDF5")
-    parser.add_argument("asf", help="skeleton (.asf)")
-    parser.add_argument("amc", help="motion (.amc)")
+    parser = sub.add_parser("convert", help="one ASF/AMC or BVH clip → HDF5")
+    parser.add_argument("asf", metavar="ASF|BVH", help="skeleton (.asf), or a BVH file alone")
+    parser.add_argument("amc", nargs="?", default=None, help="motion (.amc) on the ASF")
     parser.add_argument("-o", "--output", required=True, help="clip HDF5 to write")
     parser.add_argument(
         "--fps",
         type=positive,
-        default=120.0,
-        help="frame rate, finite and > 0 (AMC files do not say; CMU is 120)",
+        default=None,
+        help="frame rate, finite and > 0 (default: a BVH's Frame Time; AMC files do not say, "
+        "120 as CMU's)",
     )
     parser.add_argument(
         "--name",
@@ -35,16 +36,34 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--subject", help="who was recorded (default: the ASF stem's leading digits, or the stem)"
     )
+    group = parser.add_argument_group("BVH (docs/formats.md, 'BVH rigs')")
+    group.add_argument(
+        "--feet",
+        type=_feet,
+        default=None,
+        metavar="LEFT,RIGHT",
+        help="the joints at the ankles (default: guessed from the names, and printed)",
+    )
+    group.add_argument(
+        "--meters-per-unit",
+        type=positive,
+        default=None,
+        help="metres per BVH length unit (default: guessed from the rest pose's height, printed)",
+    )
     parser.set_defaults(
         func=_convert,
-        io=lambda a: ([a.asf, a.amc] + ([a.retarget] if a.retarget else []), {"-o": a.output}, ()),
+        io=lambda a: (
+            [a.asf, *([a.amc] if a.amc else []), *([a.retarget] if a.retarget else [])],
+            {"-o": a.output},
+            (),
+        ),
     )
 
-    parser = sub.add_parser("export", help="clip HDF5 → AMC (exact round trip) or BVH")
+    parser = sub.add_parser("export", help="clip HDF5 → AMC (exact round trip), BVH or glTF")
     parser.add_argument("clip", help="clip HDF5")
     parser.add_argument("-o", "--output", required=True)
     parser.add_argument(
-        "--format", choices=["amc", "bvh"], help="default: from the output's extension"
+        "--format", choices=["amc", "bvh", "glb"], help="default: from the output's extension"
     )
     parser.set_defaults(func=_export, io=lambda a: ([a.clip], {"-o": a.output}, ()))
 
@@ -53,12 +72,30 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=_info)
 
 
+def _feet(text: str) -> tuple[str, str]:
+    parts = text.split(",")
+    if len(parts) != 2 or not all(parts):
+        raise argparse.ArgumentTypeError(f"expected LEFT,RIGHT (two joint names), found {text!r}")
+    return parts[0], parts[1]
+
+
 def _convert(args: argparse.Namespace) -> int:
+    from ...core.errors import InputError
+
+    if args.amc is None:
+        if Path(args.asf).suffix.lower() != ".bvh":
+            raise InputError.of_option(
+                "amc", "expected ASF AMC, or one .bvh file", f"found only {args.asf}"
+            )
+        return _convert_bvh(args)
+    if args.feet or args.meters_per_unit:
+        flag = "--feet" if args.feet else "--meters-per-unit"
+        raise InputError.of_option(flag, "expected it only with a BVH file", "found ASF and AMC")
     convert(
         args.asf,
         args.amc,
         args.output,
-        fps=args.fps,
+        fps=args.fps if args.fps is not None else 120.0,
         name=args.name,
         retarget=args.retarget,
         subject=args.subject,
@@ -66,16 +103,56 @@ def _convert(args: argparse.Namespace) -> int:
     return 0
 
 
+def _convert_bvh(args: argparse.Namespace) -> int:
+    from ...core.errors import InputError
+    from ...io.store import convert_bvh
+
+    if args.retarget:
+        raise InputError.of_option("--retarget", "expected an ASF/AMC clip", "found a BVH file")
+    choice, fps = convert_bvh(
+        args.asf,
+        args.output,
+        fps=args.fps,
+        name=args.name,
+        subject=args.subject,
+        meters_per_unit=args.meters_per_unit,
+        feet=args.feet,
+    )
+    how = "guessed from the names; --feet to choose" if choice.feet_guessed else "given"
+    feet = ", ".join(choice.feet) if choice.feet else "none found (no contacts, no cleanup)"
+    unit = f"{0.0254 / float(choice.unit):g} m"
+    print(f"{args.output}: {fps:g} fps{'' if args.fps else ' (Frame Time)'}")
+    print(f"feet: {feet} ({how})")
+    print(
+        f"unit: {unit}"
+        + (
+            f" ({choice.unit_name}, guessed from the rest pose's height)"
+            if choice.unit_guessed
+            else ""
+        )
+    )
+    return 0
+
+
+def output_format(path: str) -> str:
+    """amc, bvh or glb, by the output's extension (.bvh, .glb; anything else: amc)."""
+    return {".bvh": "bvh", ".glb": "glb"}.get(Path(path).suffix.lower(), "amc")
+
+
 def _export(args: argparse.Namespace) -> int:
-    fmt = args.format or ("bvh" if Path(args.output).suffix.lower() == ".bvh" else "amc")
+    fmt = args.format or output_format(args.output)
     clip = read_clip(args.clip)
     if fmt == "amc":
         write_amc(args.output, clip.motion)
-    else:
-        from ...io.bvh import write_bvh  # the BVH writer lives with the reader
+    elif fmt == "glb":
+        from ...io.gltf import write_glb
 
-        write_bvh(
-            args.output, clip.skeleton, clip.root_translation, clip.local_rotations, fps=clip.fps
+        write_glb(args.output, clip.skeleton, clip.root_translation, clip.local_rotations, clip.fps)
+    else:
+        from ...io.bvhrig import write_rig_bvh  # a BVH rig: on its own hierarchy
+
+        write_rig_bvh(
+            args.output, clip.skeleton, clip.root_translation, clip.local_rotations, clip.fps
         )
     return 0
 
