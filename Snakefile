@@ -44,7 +44,9 @@ rule all:
     """Every dataset (with datasets_dir: the folder's datasets): motion, walk, graph, metrics."""
     default_target: True
     input:
-        lambda w: batch_targets(DATASETS.batch, DATASETS.broken(DATASETS.batch)),
+        lambda w: batch_targets(
+            DATASETS.batch, DATASETS.broken(DATASETS.batch), DATASETS.bvh_names
+        ),
 
 
 rule studies:
@@ -61,5 +63,5 @@ for _ds in checked(rule_free_names, DATASETS.names, {r.name for r in workflow.ru
         name:
             _ds
         input:
-            lambda w, ds=_ds: dataset_targets([ds]),
+            lambda w, ds=_ds: dataset_targets([ds], DATASETS.bvh_names),
         localrule: True

@@ -4,7 +4,7 @@
 
 
 rule convert:
-    """One ASF/AMC clip → HDF5 (FK computed once; the AMC's sha256 recorded)."""
+    """One ASF/AMC or BVH clip → HDF5 (FK computed once; the motion file's sha256 recorded)."""
     input:
         unpack(lambda w: dataset(w.ds).convert_inputs(w.clip)),
     output:
@@ -19,7 +19,7 @@ rule convert:
         args=lambda w: opts(**dataset(w.ds).convert_options(w.clip)),
         code=stage_hash("convert"),
     shell:
-        f"{MGPIPE} convert -o {{output:q}} {{params.args}} -- {{input.asf:q}} {{input.amc:q}}"
+        f"{MGPIPE} convert -o {{output:q}} {{params.args}} -- {{input.files:q}}"
         " > {log:q} 2>&1"
 
 

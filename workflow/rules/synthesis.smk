@@ -28,6 +28,27 @@ rule synthesize:
         " -- {input.graph:q} {input.segments:q} > {log:q} 2>&1"
 
 
+rule export_motion:
+    """The synthesized motion as BVH (a BVH dataset's: on its own hierarchy) or glTF (.glb)."""
+    input:
+        amc="results/{ds}.amc",
+        skeleton=lambda w: clip_files(w.ds)[0],  # the rig, as the clips hold it
+    output:
+        "results/{ds}.{fmt}",
+    wildcard_constraints:
+        fmt="bvh|glb",
+    log:
+        "logs/{ds}/export_{fmt}.log",
+    conda:
+        "../envs/mgpipe.yaml"
+    params:
+        args=lambda w: opts(fps=dataset(w.ds).fps),
+        code=stage_hash("export"),
+    shell:
+        f"{MGPIPE} export --skeleton={{input.skeleton:q}} -o {{output:q}} {{params.args}}"
+        " -- {input.amc:q} > {log:q} 2>&1"
+
+
 rule metrics:
     """Quality of the synthesized motion against its source clips (docs/design.md)."""
     input:

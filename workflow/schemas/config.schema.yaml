@@ -28,6 +28,34 @@ properties:
                 - {type: array, minItems: 1, items: {type: string}}
             fps: {$ref: "#/$defs/fps"}
         - type: object
+          description: >
+            BVH files on one hierarchy (docs/formats.md, "BVH rigs"); each clip's frame rate is
+            its Frame Time unless fps is given; the synthesized motion is also written as BVH on
+            that hierarchy (results/{name}.bvh)
+          additionalProperties: false
+          required: [bvh]
+          properties:
+            bvh:
+              description: motions (paths or globs, extension case ignored), in order
+              oneOf:
+                - type: string
+                - {type: array, minItems: 1, items: {type: string}}
+            fps: {$ref: "#/$defs/fps"}
+            feet:
+              description: >
+                the two joints at the ankles, left then right (foot contacts, cleanup, metrics);
+                default guessed from the names (LeftFoot, lfoot, Foot_L, L_Ankle …) and printed
+              type: array
+              minItems: 2
+              maxItems: 2
+              items: {type: string}
+            meters_per_unit:
+              description: >
+                metres per BVH length unit; default guessed from the rest pose's height (m, cm,
+                mm, inch or CMU's 0.0254/0.45 m) and printed
+              type: number
+              exclusiveMinimum: 0
+        - type: object
           description: clips of one subject of the CMU database, fetched from cmu_mirror
           additionalProperties: false
           required: [cmu]

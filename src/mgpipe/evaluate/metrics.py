@@ -220,7 +220,7 @@ def evaluate(
     sources: Sequence[str | os.PathLike],
     *,
     path: str | os.PathLike | None = None,
-    fps: float = 120.0,
+    fps: float | None = None,
     follow: str | None = None,
 ) -> dict[str, Any]:
     """Metrics of ``output`` and of every source (all AMC on ``asf``) and the output/source ratios.
@@ -228,11 +228,15 @@ def evaluate(
     ``ratios``: against the largest value over the sources (the worst clip); ``ratios_median``:
     against the median source clip (real mocap is the bar, not its worst clip). ``follow`` (a
     ``--follow`` path) adds how the output's root follows it (``ground_path.follow_metrics``).
+    ``fps``: default the output's ``# fps:`` comment (mgpipe writes one), else 120.
     """
     from ..core.checks import check_positive
+    from ..io.amc import amc_fps
 
+    skel = load_skeleton(asf)
+    if fps is None:
+        fps = amc_fps(parse_amc(output, skel).header) or 120.0
     fps = check_positive(fps, "fps")
-    skel = parse_asf(asf)
     rig = Rig.from_skeleton(skel)
     mpu = skel.meters_per_unit
 
@@ -333,6 +337,27 @@ def evaluate(
         speed = median_speed(roots[:-1], fps) if len(roots) > 1 else None
         report["follow"] = follow_metrics(target, roots[-1], fps, speed)
     return report
+
+
+def load_skeleton(path: str | os.PathLike) -> Skeleton:
+    """An .asf, or the skeleton a clip or segments HDF5 holds (a BVH dataset's rig: the ASF
+    equivalent of its hierarchy, docs/formats.md "BVH rigs")."""
+    if Path(path).suffix.lower() not in (".h5", ".hdf5"):
+        return parse_asf(path)
+    from ..graph.segments import SEGMENTS_FORMAT, read_segments
+    from ..io.store import read_clip
+
+    try:
+        with h5py.File(path, "r") as h5:
+            fmt = h5.attrs.get("format")
+    except (FileNotFoundError, OSError):
+        raise InputError(
+            path, None, "expected an ASF, or a clip or segments HDF5 file", "found none"
+        ) from None
+    if fmt == SEGMENTS_FORMAT:
+        return read_segments(path, frames=False).skeleton
+    skel = read_clip(path).skeleton
+    return skel
 
 
 RATIO_KEYS = ("root_step_max", "accel_max", "accel_p999", "skating", "skating_planted")

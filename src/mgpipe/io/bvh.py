@@ -94,6 +94,47 @@ def read_bvh(path: str | os.PathLike) -> BVH:
         raise too_large(path, "BVH") from None
 
 
+def read_bvh_header(path: str | os.PathLike, max_lines: int = 100_000) -> BVH:
+    """The hierarchy and frame time of a BVH file without its motion rows (which may be large):
+    what a workflow checks before any job runs. ``motion`` is empty, ``n_frames`` 0."""
+    path = str(path)
+    lines: list[str] = []
+    try:
+        with open(path, encoding="utf-8-sig") as fh:
+            for line in fh:
+                lines.append(line.rstrip("\n"))
+                if _FRAME_TIME.fullmatch(line.strip()) or len(lines) >= max_lines:
+                    break
+    except FileNotFoundError:
+        raise InputError(
+            path, None, "expected an existing BVH file", "found no such file"
+        ) from None
+    except (IsADirectoryError, PermissionError, OSError, UnicodeDecodeError) as err:
+        why = "binary data" if isinstance(err, UnicodeDecodeError) else str(err)
+        raise InputError(path, None, "expected a readable text BVH file", f"found {why}") from None
+    h, i = parse_hierarchy(lines, path)
+    _, i = _header_value(lines, i, _FRAMES, "Frames", path)
+    ft_text, i = _header_value(lines, i, _FRAME_TIME, "Frame Time", path)
+    ft = finite_number(ft_text, path, i, "the frame time")
+    if ft <= 0:
+        raise InputError(
+            path, i, "expected a positive frame time (seconds)", f"found {shorten(ft_text)}"
+        )
+    return BVH(
+        names=h.names,
+        parents=np.array(h.parents, dtype=np.int64),
+        offsets=np.array(h.offsets, dtype=float).reshape(-1, 3),
+        channels=[list(c or []) for c in h.channels],
+        motion=np.zeros((0, sum(len(c or []) for c in h.channels))),
+        frame_time=ft,
+        end_site=h.end,
+        lines=h.lines,
+        channel_lines=h.channel_lines,
+        frame_time_text=ft_text,
+        path=path,
+    )
+
+
 def _tokens(lines: list[str], start: int, stop: int) -> list[tuple[str, int]]:
     """Hierarchy tokens with their 1-based lines; braces are tokens even when glued to a word."""
     out = []

@@ -8,6 +8,7 @@ from __future__ import annotations
 import functools
 import glob
 import re
+import sys
 from collections.abc import Container, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,17 +39,32 @@ class Dataset:
     recorded_on: dict[str, str] = field(default_factory=dict)
     subjects: dict[str, str] = field(default_factory=dict)
     excluded: dict[str, str] = field(default_factory=dict)
+    # BVH datasets (``{bvh: …}``): clips are BVH files on one hierarchy; ``asf`` is then the
+    # first clip's HDF5, which holds the rig (what ``mgpipe metrics --asf`` reads).
+    kind: str = "amc"
+    feet: tuple[str, str] | None = None
+    meters_per_unit: float | None = None
+    fps_given: bool = True
 
-    def convert_inputs(self, clip: str) -> dict[str, str]:
-        """The clip's AMC and the ASF it was recorded on; for a retargeted clip also the
-        dataset's skeleton it plays on."""
-        out = {"asf": self.recorded_on.get(clip, self.asf), "amc": self.clips[clip]}
+    def convert_inputs(self, clip: str) -> dict[str, object]:
+        """``files``: the clip's ASF and AMC (the ASF it was recorded on), or its BVH; for a
+        retargeted clip also the dataset's skeleton it plays on."""
+        if self.kind == "bvh":
+            return {"files": [self.clips[clip]]}
+        out: dict[str, object] = {"files": [self.recorded_on.get(clip, self.asf), self.clips[clip]]}
         if clip in self.recorded_on:
             out["skeleton"] = self.asf
         return out
 
     def convert_options(self, clip: str) -> dict[str, object]:
         """``mgpipe convert``'s options for the clip (None: left out)."""
+        if self.kind == "bvh":
+            return {
+                "fps": self.fps if self.fps_given else None,
+                "name": clip,
+                "feet": ",".join(self.feet) if self.feet else None,
+                "meters_per_unit": self.meters_per_unit,
+            }
         return {
             "fps": self.fps,
             "name": clip,
@@ -173,6 +189,77 @@ def _local(name: str, spec: Mapping[str, Any], fps: float) -> Dataset:
     asf = _one_asf(name, spec["asf"])
     amcs = _amc_files(name, spec)
     return Dataset(name, asf, _check_clips(name, asf, amcs), float(spec.get("fps", fps)))
+
+
+def _bvh(name: str, spec: Mapping[str, Any]) -> Dataset:
+    """``{bvh: [PATH or GLOB, …]}``: BVH clips on one hierarchy, at their own Frame Time (or the
+    dataset's ``fps``); the feet and unit are the spec's, or guessed from the first file (said on
+    stderr: the guess is a decision the user should see)."""
+    from ..io.bvh import read_bvh_header
+    from ..io.bvhrig import bvh_fps, hierarchy_lines, rig_skeleton
+
+    patterns = spec["bvh"] if isinstance(spec["bvh"], list) else [spec["bvh"]]
+    files: list[str] = []
+    for pattern in patterns:
+        found = expand(pattern, "bvh")
+        if not found:
+            raise _fail(
+                name,
+                f"no files: bvh {pattern} matches no file (relative to {Path.cwd()}; "
+                "extension case is ignored)",
+            )
+        files += [p for p in found if p not in files]
+    clips = _clip_names(name, files)
+    first = None
+    rates: dict[float, str] = {}
+    for path in files:
+        try:
+            head = read_bvh_header(path)
+        except InputError as err:
+            raise _fail(name, f"unreadable clip {path}: {err}") from None
+        if first is None:
+            first, lines = head, hierarchy_lines(head)
+        elif hierarchy_lines(head) != lines:
+            raise _fail(
+                name,
+                f"mixed skeletons: the HIERARCHY of {path} differs from that of {first.path}; "
+                "make one dataset per hierarchy",
+            )
+        rates.setdefault(bvh_fps(head.frame_time, head.frame_time_text), path)
+    assert first is not None
+    feet = tuple(spec["feet"]) if spec.get("feet") else None
+    try:
+        _, _, choice = rig_skeleton(first, spec.get("meters_per_unit"), feet)  # type: ignore[arg-type]
+    except InputError as err:
+        raise _fail(name, f"{err}") from None
+    if choice.feet_guessed or choice.unit_guessed:
+        said = []
+        if choice.feet_guessed:
+            found = ", ".join(choice.feet) if choice.feet else "none found (no foot contacts)"
+            said.append(f"feet {found} (guessed from the joint names; set feet: [LEFT, RIGHT])")
+        if choice.unit_guessed:
+            said.append(
+                f"unit {0.0254 / float(choice.unit):g} m ({choice.unit_name}, guessed from the "
+                "rest pose's height; set meters_per_unit)"
+            )
+        print(f"dataset '{name}': " + "; ".join(said), file=sys.stderr)
+    if "fps" in spec:
+        fps, given = float(spec["fps"]), True
+    elif len(rates) == 1:
+        fps, given = next(iter(rates)), False
+    else:
+        shown = ", ".join(f"{r:g} ({Path(p).name})" for r, p in rates.items())
+        raise _fail(name, f"clips of different frame rates {shown}: give fps (or split it)")
+    return Dataset(
+        name,
+        f"results/{name}/clips/{next(iter(clips))}.h5",
+        clips,
+        fps,
+        kind="bvh",
+        feet=choice.feet,
+        meters_per_unit=spec.get("meters_per_unit"),
+        fps_given=given,
+    )
 
 
 def _target(name: str, path: str) -> tuple[str, Any]:
@@ -326,6 +413,11 @@ class Datasets:
     def names(self) -> list[str]:
         return list(self._specs)
 
+    @property
+    def bvh_names(self) -> set[str]:
+        """The BVH datasets (known from the config alone: nothing is read)."""
+        return {n for n, s in self._specs.items() if not isinstance(s, Path) and "bvh" in s}
+
     def __contains__(self, name: object) -> bool:
         return name in self._specs
 
@@ -341,6 +433,8 @@ class Datasets:
                     self._resolved[name] = _onto(name, spec, self._fps)
                 elif "cmu" in spec:
                     self._resolved[name] = _cmu(name, spec, self._fps)
+                elif "bvh" in spec:
+                    self._resolved[name] = _bvh(name, spec)
                 else:
                     self._resolved[name] = _local(name, spec, self._fps)
             except InputError as err:
@@ -360,6 +454,8 @@ class Datasets:
                 raise _fail(name, f"pools dataset '{member}', which is not defined")
             if not isinstance(other, Path) and "datasets" in other:
                 raise _fail(name, f"pools dataset '{member}', itself a pool: name its datasets")
+            if not isinstance(other, Path) and "bvh" in other:
+                raise _fail(name, f"pools dataset '{member}', a BVH dataset (pools retarget ASFs)")
             found = self._resolve(member)
             if isinstance(found, InputError):
                 if not lenient:

@@ -3,7 +3,7 @@ costs nothing until a target needs it)."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Container, Iterable
 
 from ..viz.registry import REGISTRY
 
@@ -17,23 +17,26 @@ def render_targets(ds: str) -> list[str]:
     return [f"results/{ds}/{ds}.gif"] + [f"results/{ds}/plots/{p}.png" for p in PLOTS]
 
 
-def dataset_targets(names: Iterable[str]) -> list[str]:
-    """What a dataset's target rule (and `all`) builds for each dataset."""
+def dataset_targets(names: Iterable[str], bvh: Container[str] = ()) -> list[str]:
+    """What a dataset's target rule (and `all`) builds for each dataset; a BVH dataset's motion
+    also as BVH on its own hierarchy (``results/{ds}.bvh``)."""
     out = []
     for ds in names:
-        out += [f"results/{ds}.amc"]
+        out += [f"results/{ds}.amc"] + ([f"results/{ds}.bvh"] if ds in bvh else [])
         out += [f"results/{ds}/{f}" for f in ("path.tsv", "graph.graphml", "graph.json")]
         out += [f"results/{ds}/metrics.json", f"results/{ds}/viewer.html"]
         out += render_targets(ds)
     return out
 
 
-def batch_targets(names: Iterable[str], broken: Iterable[str]) -> list[str]:
+def batch_targets(
+    names: Iterable[str], broken: Iterable[str], bvh: Container[str] = ()
+) -> list[str]:
     """`all`: every dataset's targets, and a broken dataset's error job in place of its targets,
     so `all` fails naming it while the others build (all of them with --keep-going)."""
     bad = set(broken)
     ok = [ds for ds in names if ds not in bad]
-    return dataset_targets(ok) + [f"results/{ds}/dataset-error" for ds in sorted(bad)]
+    return dataset_targets(ok, bvh) + [f"results/{ds}/dataset-error" for ds in sorted(bad)]
 
 
 def path_targets(ds: str, name: str) -> list[str]:

@@ -59,13 +59,30 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
 
-    parser = sub.add_parser("export", help="clip HDF5 → AMC (exact round trip), BVH or glTF")
-    parser.add_argument("clip", help="clip HDF5")
+    parser = sub.add_parser(
+        "export", help="clip HDF5 (or an AMC motion) → AMC (exact round trip), BVH or glTF"
+    )
+    parser.add_argument("clip", help="clip HDF5, or an AMC motion (with --skeleton)")
     parser.add_argument("-o", "--output", required=True)
     parser.add_argument(
         "--format", choices=["amc", "bvh", "glb"], help="default: from the output's extension"
     )
-    parser.set_defaults(func=_export, io=lambda a: ([a.clip], {"-o": a.output}, ()))
+    parser.add_argument(
+        "--skeleton",
+        default=None,
+        help="for an AMC motion: its skeleton, an .asf or a clip/segments HDF5 (a BVH rig's BVH "
+        "is written on its own hierarchy)",
+    )
+    parser.add_argument(
+        "--fps",
+        type=positive,
+        default=None,
+        help="for an AMC motion: its frame rate (default: its '# fps:' comment, else 120)",
+    )
+    parser.set_defaults(
+        func=_export,
+        io=lambda a: ([a.clip, *([a.skeleton] if a.skeleton else [])], {"-o": a.output}, ()),
+    )
 
     parser = sub.add_parser("info", help="summarise an mgpipe HDF5 file")
     parser.add_argument("file")
@@ -140,20 +157,53 @@ def output_format(path: str) -> str:
 
 
 def _export(args: argparse.Namespace) -> int:
+    from ...core.errors import InputError
+
     fmt = args.format or output_format(args.output)
+    if Path(args.clip).suffix.lower() == ".amc":
+        if args.skeleton is None:
+            raise InputError.of_option(
+                "--skeleton", "expected the skeleton of an AMC motion", "found none"
+            )
+        return _export_motion(args, fmt)
+    if args.skeleton or args.fps:
+        flag = "--skeleton" if args.skeleton else "--fps"
+        raise InputError.of_option(flag, "expected it only with an AMC motion", "found a clip")
     clip = read_clip(args.clip)
     if fmt == "amc":
         write_amc(args.output, clip.motion)
-    elif fmt == "glb":
+    else:
+        _write_pose(
+            args.output, fmt, clip.skeleton, clip.root_translation, clip.local_rotations, clip.fps
+        )
+    return 0
+
+
+def _write_pose(out: str, fmt: str, skeleton, root_t, local, fps: float) -> None:
+    if fmt == "glb":
         from ...io.gltf import write_glb
 
-        write_glb(args.output, clip.skeleton, clip.root_translation, clip.local_rotations, clip.fps)
+        write_glb(out, skeleton, root_t, local, fps)
     else:
         from ...io.bvhrig import write_rig_bvh  # a BVH rig: on its own hierarchy
 
-        write_rig_bvh(
-            args.output, clip.skeleton, clip.root_translation, clip.local_rotations, clip.fps
-        )
+        write_rig_bvh(out, skeleton, root_t, local, fps)
+
+
+def _export_motion(args: argparse.Namespace, fmt: str) -> int:
+    """An AMC motion (a synthesis) on its skeleton → BVH, glTF, or AMC again."""
+    from ...evaluate.metrics import load_skeleton
+    from ...io.amc import amc_fps, parse_amc
+    from ...motion.kinematics import motion_to_pose
+
+    skel = load_skeleton(args.skeleton)
+    motion = parse_amc(args.clip, skel)
+    fps = args.fps or amc_fps(motion.header) or 120.0
+    if fmt == "amc":
+        write_amc(args.output, motion)
+        return 0
+    root_t, local = motion_to_pose(skel, motion)
+    _write_pose(args.output, fmt, skel, root_t, local, fps)
     return 0
 
 

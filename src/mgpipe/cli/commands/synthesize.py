@@ -14,11 +14,13 @@ from ..options import SEED_HELP, integer, non_negative, positive, seed
 
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
-        "synthesize", help="walk the motion graph: blended motion as AMC (or BVH)"
+        "synthesize", help="walk the motion graph: blended motion as AMC (or BVH, glTF)"
     )
     parser.add_argument("graph", help="GraphML motion graph (from 'mgpipe graph')")
     parser.add_argument("segments", help="the segments HDF5 the graph was built from")
-    parser.add_argument("-o", "--output", required=True, help="motion file to write (.amc or .bvh)")
+    parser.add_argument(
+        "-o", "--output", required=True, help="motion file to write (.amc, .bvh or .glb)"
+    )
     parser.add_argument(
         "--frames",
         "-n",
@@ -40,9 +42,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--format",
         dest="fmt",
-        choices=["amc", "bvh"],
+        choices=["amc", "bvh", "glb"],
         default=None,
-        help="default: from the output's extension (.bvh → bvh, else amc)",
+        help="default: from the output's extension (.bvh → bvh, .glb → glTF, else amc)",
     )
     parser.add_argument(
         "--hard-cut",
@@ -90,7 +92,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     parser = sub.add_parser("metrics", help="smoothness, foot skating and diversity vs the sources")
     parser.add_argument("motion", help="synthesised AMC")
-    parser.add_argument("--asf", required=True, help="skeleton of the motion and the sources")
+    parser.add_argument(
+        "--asf",
+        required=True,
+        help="skeleton of the motion and the sources: an .asf, or a clip or segments HDF5 "
+        "(a BVH dataset's rig)",
+    )
     parser.add_argument(
         "--sources",
         nargs="+",
@@ -103,7 +110,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--json", default=None, help="also write the figures as JSON")
     parser.add_argument(
-        "--fps", type=positive, default=120.0, help="frame rate, > 0 (AMC files do not say)"
+        "--fps",
+        type=positive,
+        default=None,
+        help="frame rate, > 0 (default: the AMC's '# fps:' comment, which mgpipe writes; else 120)",
     )
     parser.add_argument(
         "--follow",
@@ -136,8 +146,9 @@ def _synthesize(args: argparse.Namespace) -> int:
     from ...graph.segments import read_segments
     from ...synth.synthesis import write_synthesis
     from ...synth.walkgraph import load_graph
+    from .clip import output_format
 
-    fmt = args.fmt or ("bvh" if Path(args.output).suffix.lower() == ".bvh" else "amc")
+    fmt = args.fmt or output_format(args.output)
     if args.follow is not None:
         return _follow(args, fmt)
     if args.n_frames is None:
