@@ -22,11 +22,13 @@ bpy.ops.import_scene.gltf(filepath=glb)
 arm = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
 action = arm.animation_data.action
 start = action.frame_range[0]
-result = {"frame_range": list(action.frame_range), "fps": bpy.context.scene.render.fps, "frames": {}}
+result = {
+    "frame_range": list(action.frame_range),
+    "fps": bpy.context.scene.render.fps,
+    "frames": {},
+}
 for f in frames:
     bpy.context.scene.frame_set(int(start) + f)
-    result["frames"][str(f)] = {
-        pb.name: list(arm.matrix_world @ pb.head) for pb in arm.pose.bones
-    }
+    result["frames"][str(f)] = {pb.name: list(arm.matrix_world @ pb.head) for pb in arm.pose.bones}
 with open(out, "w") as fh:
     json.dump(result, fh)
