@@ -152,8 +152,27 @@ class Layout:
     position_checks: list[tuple[int, int, float]]  # (BVH column, node, OFFSET value)
 
 
+#: Words an ASF reads as its own where a bone name stands: no joint below the root may be one.
+ASF_WORDS = frozenset({ROOT, "begin", "end"})
+
+
+def _check_names(bvh: BVH) -> None:
+    """Joint names the equivalent ASF can carry (the root's name is not used)."""
+    for i in bvh.joints[1:]:
+        name = bvh.names[i]
+        if name.lower() in ASF_WORDS or name[0] in ":#":
+            raise InputError(
+                bvh.path,
+                bvh.lines[i] if bvh.lines else None,
+                "expected a joint name that is not root, begin or end and starts with neither "
+                "':' nor '#' (the rig is ASF text)",
+                f"found {name!r}",
+            )
+
+
 def layout_of(bvh: BVH) -> Layout:
     """The equivalent's bones and the column mapping of a parsed hierarchy."""
+    _check_names(bvh)
     n = len(bvh.names)
     kids: dict[int, list[int]] = {i: [] for i in range(n)}
     for i, p in enumerate(bvh.parents.tolist()):
