@@ -14,6 +14,7 @@ import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import networkx as nx
 import numpy as np
@@ -155,3 +156,39 @@ def test_the_fps_reaches_every_output(twins):
         check=True,
     )
     assert "at 60 fps" in info.stdout
+
+
+def test_a_bvh_written_by_blender_builds_the_same_graph(twins):
+    """Blender imports the BVH clips and writes them again (its own BVH writer: tab-indented,
+    position channels on joints below the root, its own channel orders); that dataset builds the
+    twin's graph."""
+    import shutil
+
+    d, _ = twins
+    if shutil.which("blender") is None:
+        pytest.skip("Blender is not installed (apt-get install blender; .ci/run does)")
+    (d / "blender").mkdir(exist_ok=True)
+    pairs = []
+    for c in CLIPS:
+        pairs += [str(d / "bvh" / f"{c}.bvh"), str(d / "blender" / f"{c}.bvh")]
+    script = Path(__file__).resolve().parent / "blender" / "bvh_roundtrip.py"
+    run = subprocess.run(
+        ["blender", "-b", "--factory-startup", "--python", str(script), "--", *pairs],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    written = d / "blender" / f"{CLIPS[-1]}.bvh"
+    assert written.exists(), run.stdout[-3000:] + run.stderr[-3000:]
+    text = written.read_text()
+    assert "\tJOINT ltibia" in text and "CHANNELS 6 Xposition" in text.split("JOINT", 2)[2]
+    cfg = yaml.safe_load((d / "config.yaml").read_text())
+    cfg["datasets"]["blender"] = {"bvh": [str(d / "blender" / "*.bvh")]}
+    (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+    snakemake(d, "results/blender/graph.graphml", "results/blender.bvh")
+    a = nx.read_graphml(d / "results/amc/graph.graphml")
+    b = nx.read_graphml(d / "results/blender/graph.graphml")
+    assert set(a.nodes) == set(b.nodes) and set(a.edges) == set(b.edges)
+    worst = max(abs(a.edges[e]["weight"] - b.edges[e]["weight"]) for e in a.edges)
+    assert worst < 1e-5, worst
+    assert read_bvh(d / "results/blender.bvh").frame_time == pytest.approx(1 / FPS, abs=1e-6)
