@@ -44,9 +44,7 @@ rule all:
     """Every dataset (with datasets_dir: the folder's datasets): motion, walk, graph, metrics."""
     default_target: True
     input:
-        lambda w: batch_targets(
-            DATASETS.batch, DATASETS.broken(DATASETS.batch), DATASETS.bvh_names
-        ),
+        lambda w: batch_targets(DATASETS.batch, DATASETS.broken(DATASETS.batch), DATASETS.bvh_names),
 
 
 rule studies:

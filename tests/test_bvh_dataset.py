@@ -70,7 +70,7 @@ def twins(tmp_path_factory):
         "synthesis": {"frames": FRAMES},
     }
     (d / "config.yaml").write_text(yaml.safe_dump(cfg))
-    proc = snakemake(d, "bvh", "results/bvh.glb", "results/amc/graph.graphml")
+    proc = snakemake(d, "bvh", "results/bvh.glb", "results/amc/graph.graphml", "results/amc.glb")
     return d, proc
 
 
@@ -133,9 +133,11 @@ def test_the_fps_reaches_every_output(twins):
     assert "HIERARCHY\nROOT root" in (res / "bvh.bvh").read_text()[:100]
     import pygltflib
 
-    doc = pygltflib.GLTF2().load(str(res / "bvh.glb"))
-    acc = doc.accessors[doc.animations[0].samplers[0].input]
-    assert acc.count == FRAMES and acc.max[0] == pytest.approx((FRAMES - 1) / FPS, abs=1e-5)
+    for glb in ("bvh.glb", "amc.glb"):  # a BVH rig's and an ASF's
+        doc = pygltflib.GLTF2().load(str(res / glb))
+        acc = doc.accessors[doc.animations[0].samplers[0].input]
+        assert acc.count == FRAMES and acc.max[0] == pytest.approx((FRAMES - 1) / FPS, abs=1e-5)
+        assert doc.extras["fps"] == FPS
     html = (res / "bvh/viewer.html").read_text()
     assert re.search(r'"fps": ?60(\.0)?[,}]', html), "viewer without the 60 fps"
     from PIL import Image

@@ -19,8 +19,7 @@ rule convert:
         args=lambda w: opts(**dataset(w.ds).convert_options(w.clip)),
         code=stage_hash("convert"),
     shell:
-        f"{MGPIPE} convert -o {{output:q}} {{params.args}} -- {{input.files:q}}"
-        " > {log:q} 2>&1"
+        f"{MGPIPE} convert -o {{output:q}} {{params.args}} -- {{input.files:q}} > {{log:q}} 2>&1"
 
 
 rule segment:

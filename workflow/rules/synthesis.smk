@@ -35,10 +35,10 @@ rule export_motion:
         skeleton=lambda w: clip_files(w.ds)[0],  # the rig, as the clips hold it
     output:
         "results/{ds}.{fmt}",
-    wildcard_constraints:
-        fmt="bvh|glb",
     log:
         "logs/{ds}/export_{fmt}.log",
+    wildcard_constraints:
+        fmt="bvh|glb",
     conda:
         "../envs/mgpipe.yaml"
     params:
