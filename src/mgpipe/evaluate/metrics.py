@@ -50,13 +50,13 @@ from scipy.ndimage import uniform_filter1d
 from ..core.errors import InputError
 from ..core.skeleton import Skeleton
 from ..io.amc import parse_amc
-from ..io.asf import parse_asf
 from ..io.atomic import write_text
 from ..motion.blend import root_global
 from ..motion.contacts import DEFAULT_RULE, clip_contacts, contact_points, walk_contacts
 from ..motion.kinematics import Rig, forward_kinematics, motion_to_pose
 from ..motion.mirror import MIRROR_SUFFIX
 from ..motion.rotations import root_facing
+from .skeletons import load_skeleton
 from .standard import format_standard, standard_metrics
 
 FEET = ("lfoot", "rfoot")
@@ -337,27 +337,6 @@ def evaluate(
         speed = median_speed(roots[:-1], fps) if len(roots) > 1 else None
         report["follow"] = follow_metrics(target, roots[-1], fps, speed)
     return report
-
-
-def load_skeleton(path: str | os.PathLike) -> Skeleton:
-    """An .asf, or the skeleton a clip or segments HDF5 holds (a BVH dataset's rig: the ASF
-    equivalent of its hierarchy, docs/formats.md "BVH rigs")."""
-    if Path(path).suffix.lower() not in (".h5", ".hdf5"):
-        return parse_asf(path)
-    from ..graph.segments import SEGMENTS_FORMAT, read_segments
-    from ..io.store import read_clip
-
-    try:
-        with h5py.File(path, "r") as h5:
-            fmt = h5.attrs.get("format")
-    except (FileNotFoundError, OSError):
-        raise InputError(
-            path, None, "expected an ASF, or a clip or segments HDF5 file", "found none"
-        ) from None
-    if fmt == SEGMENTS_FORMAT:
-        return read_segments(path, frames=False).skeleton
-    skel = read_clip(path).skeleton
-    return skel
 
 
 RATIO_KEYS = ("root_step_max", "accel_max", "accel_p999", "skating", "skating_planted")

@@ -5,8 +5,6 @@ its own targets. Relative paths resolve against the working directory, as Snakem
 
 from __future__ import annotations
 
-import functools
-import glob
 import re
 import sys
 from collections.abc import Container, Iterable, Mapping
@@ -19,10 +17,9 @@ from ..io.amc import amc_first_frame_bones
 from ..io.asf import parse_asf
 from ..io.fetch import amc_name, asf_name, subject_id
 from ..io.textinput import file_sha256
+from .datafiles import clip_names, expand, fail, skeletons_in
 
 CMU_DIR = "resources/cmu"
-#: Characters a clip name (the AMC's stem) may not hold: Snakemake reads braces as wildcards.
-UNSAFE_CLIP = re.compile(r"[{}]")
 
 
 @dataclass(frozen=True)
@@ -78,68 +75,19 @@ class Dataset:
         return "; ".join(f"pool left out {k}: {v}" for k, v in self.excluded.items())
 
 
-def _fail(name: str, msg: str) -> InputError:
-    return InputError(f"dataset '{name}'", None, msg)
-
-
-def _case_free_ext(pattern: str, ext: str) -> str:
-    """``pattern`` with its extension matched in any case (real files: walker.ASF, *.AMC)."""
-    p = Path(pattern)
-    if p.suffix.lower() != f".{ext}":
-        return pattern
-    suffix = "." + "".join(f"[{c.lower()}{c.upper()}]" for c in ext)
-    stem = p.stem if glob.has_magic(p.name) else glob.escape(p.stem)
-    return str(p.with_name(stem + suffix))
-
-
-def expand(pattern: str, ext: str) -> list[str]:
-    """Files matching ``pattern`` whose extension is ``ext`` in any case, sorted."""
-    return sorted(
-        p
-        for p in glob.glob(_case_free_ext(pattern, ext))
-        if Path(p).suffix.lower() == f".{ext}" and Path(p).is_file()
-    )
-
-
-@functools.cache
-def _skeletons_in(folder: str) -> dict[str, str]:
-    """sha256 of each .asf in ``folder`` (asked once per folder, not once per clip)."""
-    return {p: file_sha256(p) for p in expand(str(Path(folder) / "*.asf"), "asf")}
-
-
-def _clip_names(name: str, amcs: list[str]) -> dict[str, str]:
-    """Clip name → AMC, refusing names Snakemake cannot carry and two clips of one name."""
-    clips: dict[str, str] = {}
-    for amc in amcs:
-        stem = Path(amc).stem
-        if UNSAFE_CLIP.search(stem):
-            raise _fail(
-                name,
-                f"clip file {amc}: a clip name (the file's stem) may not contain '{{' or '}}' "
-                "(Snakemake reads them as wildcards); rename the file",
-            )
-        if stem in clips:
-            raise _fail(
-                name,
-                f"two clips named '{stem}': {clips[stem]} and {amc} (clip names are AMC stems)",
-            )
-        clips[stem] = amc
-    return clips
-
-
 def _check_clips(name: str, asf: str, amcs: list[str]) -> dict[str, str]:
     """Clip name → AMC, refusing names Snakemake cannot carry and clips of another skeleton."""
     try:
         skel = parse_asf(asf)
     except InputError as err:
-        raise _fail(name, f"the skeleton does not parse: {err}") from None
-    clips = _clip_names(name, amcs)
+        raise fail(name, f"the skeleton does not parse: {err}") from None
+    clips = clip_names(name, amcs)
     asf_sha = file_sha256(asf)
     known = set(skel.bones) | {"root"}
     for amc in amcs:
-        beside = _skeletons_in(str(Path(amc).parent))
+        beside = skeletons_in(str(Path(amc).parent))
         if beside and asf_sha not in beside.values():
-            raise _fail(
+            raise fail(
                 name,
                 f"mixed skeletons: {amc} sits beside {', '.join(beside)}, not the dataset's "
                 f"skeleton {asf}; make one dataset per skeleton",
@@ -147,9 +95,9 @@ def _check_clips(name: str, asf: str, amcs: list[str]) -> dict[str, str]:
         try:
             unknown = [b for b in amc_first_frame_bones(amc) if b not in known]
         except (InputError, OSError) as err:
-            raise _fail(name, f"unreadable clip {amc}: {err}") from None
+            raise fail(name, f"unreadable clip {amc}: {err}") from None
         if unknown:
-            raise _fail(
+            raise fail(
                 name,
                 f"mixed skeletons: {amc} moves bones that {asf} does not define "
                 f"({', '.join(unknown[:5])}); make one dataset per skeleton",
@@ -160,9 +108,9 @@ def _check_clips(name: str, asf: str, amcs: list[str]) -> dict[str, str]:
 def _one_asf(name: str, pattern: str, key: str = "asf") -> str:
     asfs = expand(pattern, "asf")
     if not asfs:
-        raise _fail(name, f"missing .asf: {pattern} matches no file (relative to {Path.cwd()})")
+        raise fail(name, f"missing .asf: {pattern} matches no file (relative to {Path.cwd()})")
     if len(asfs) > 1:
-        raise _fail(
+        raise fail(
             name,
             f"mixed skeletons: {key} {pattern} matches {len(asfs)} files ({', '.join(asfs)}); "
             "a dataset has one skeleton",
@@ -176,7 +124,7 @@ def _amc_files(name: str, spec: Mapping[str, Any]) -> list[str]:
     for pattern in patterns:
         found = expand(pattern, "amc")
         if not found:
-            raise _fail(
+            raise fail(
                 name,
                 f"no files: amc {pattern} matches no file (relative to {Path.cwd()}; "
                 "extension case is ignored)",
@@ -203,24 +151,24 @@ def _bvh(name: str, spec: Mapping[str, Any]) -> Dataset:
     for pattern in patterns:
         found = expand(pattern, "bvh")
         if not found:
-            raise _fail(
+            raise fail(
                 name,
                 f"no files: bvh {pattern} matches no file (relative to {Path.cwd()}; "
                 "extension case is ignored)",
             )
         files += [p for p in found if p not in files]
-    clips = _clip_names(name, files)
+    clips = clip_names(name, files)
     first = None
     rates: dict[float, str] = {}
     for path in files:
         try:
             head = read_bvh_header(path)
         except InputError as err:
-            raise _fail(name, f"unreadable clip {path}: {err}") from None
+            raise fail(name, f"unreadable clip {path}: {err}") from None
         if first is None:
             first, lines = head, hierarchy_lines(head)
         elif hierarchy_lines(head) != lines:
-            raise _fail(
+            raise fail(
                 name,
                 f"mixed skeletons: the HIERARCHY of {path} differs from that of {first.path}; "
                 "make one dataset per hierarchy",
@@ -231,7 +179,7 @@ def _bvh(name: str, spec: Mapping[str, Any]) -> Dataset:
     try:
         _, _, choice = rig_skeleton(first, spec.get("meters_per_unit"), feet)  # type: ignore[arg-type]
     except InputError as err:
-        raise _fail(name, f"{err}") from None
+        raise fail(name, f"{err}") from None
     if choice.feet_guessed or choice.unit_guessed:
         said = []
         if choice.feet_guessed:
@@ -249,7 +197,7 @@ def _bvh(name: str, spec: Mapping[str, Any]) -> Dataset:
         fps, given = next(iter(rates)), False
     else:
         shown = ", ".join(f"{r:g} ({Path(p).name})" for r, p in rates.items())
-        raise _fail(name, f"clips of different frame rates {shown}: give fps (or split it)")
+        raise fail(name, f"clips of different frame rates {shown}: give fps (or split it)")
     return Dataset(
         name,
         f"results/{name}/clips/{next(iter(clips))}.h5",
@@ -268,7 +216,7 @@ def _target(name: str, path: str) -> tuple[str, Any]:
     try:
         return asf, parse_asf(asf)
     except InputError as err:
-        raise _fail(name, f"the skeleton does not parse: {err}") from None
+        raise fail(name, f"the skeleton does not parse: {err}") from None
 
 
 def _misfit(asf: str, target: Any) -> str | None:
@@ -290,12 +238,12 @@ def _misfit(asf: str, target: Any) -> str | None:
 def _onto(name: str, spec: Mapping[str, Any], fps: float) -> Dataset:
     """``{skeleton, amc}``: clips recorded on the one .asf beside each, played on ``skeleton``."""
     asf, target = _target(name, spec["skeleton"])
-    clips = _clip_names(name, _amc_files(name, spec))
+    clips = clip_names(name, _amc_files(name, spec))
     recorded: dict[str, str] = {}
     for clip, amc in clips.items():
         beside = expand(str(Path(amc).parent / "*.asf"), "asf")
         if len(beside) != 1:
-            raise _fail(
+            raise fail(
                 name,
                 f"clip {amc}: expected the one .asf it was recorded on beside it, found "
                 f"{len(beside)}{' (' + ', '.join(beside) + ')' if beside else ''}",
@@ -306,7 +254,7 @@ def _onto(name: str, spec: Mapping[str, Any], fps: float) -> Dataset:
     for own in dict.fromkeys(recorded.values()):
         why = _misfit(own, target)
         if why:
-            raise _fail(name, f"clips on {own} do not fit {asf}: {why}")
+            raise fail(name, f"clips on {own} do not fit {asf}: {why}")
     return Dataset(name, asf, clips, float(spec.get("fps", fps)), recorded_on=recorded)
 
 
@@ -315,7 +263,7 @@ def _cmu(name: str, spec: Mapping[str, Any], fps: float) -> Dataset:
     trials = [int(t) for t in spec["cmu"]["trials"]]
     clips = {Path(amc_name(subject, t)).stem: f"{CMU_DIR}/{amc_name(subject, t)}" for t in trials}
     if len(clips) != len(trials):
-        raise _fail(name, f"a trial is listed twice in {trials}")
+        raise fail(name, f"a trial is listed twice in {trials}")
     return Dataset(name, f"{CMU_DIR}/{asf_name(subject)}", clips, float(spec.get("fps", fps)))
 
 
@@ -323,15 +271,15 @@ def _folder(name: str, folder: Path, fps: float) -> Dataset:
     asfs = expand(str(folder / "*.asf"), "asf")
     amcs = expand(str(folder / "*.amc"), "amc")
     if not asfs:
-        raise _fail(name, f"missing .asf: {folder} holds {len(amcs)} .amc files but no skeleton")
+        raise fail(name, f"missing .asf: {folder} holds {len(amcs)} .amc files but no skeleton")
     if len(asfs) > 1:
-        raise _fail(
+        raise fail(
             name,
             f"mixed skeletons: {folder} holds {len(asfs)} .asf files ({', '.join(asfs)}); "
             "a dataset has one skeleton",
         )
     if not amcs:
-        raise _fail(name, f"no files: {folder} holds a skeleton but no .amc clips")
+        raise fail(name, f"no files: {folder} holds a skeleton but no .amc clips")
     return Dataset(name, asfs[0], _check_clips(name, asfs[0], amcs), fps)
 
 
@@ -451,20 +399,20 @@ class Datasets:
         for member in spec["datasets"]:
             other = self._specs.get(member)
             if other is None or member == name:
-                raise _fail(name, f"pools dataset '{member}', which is not defined")
+                raise fail(name, f"pools dataset '{member}', which is not defined")
             if not isinstance(other, Path) and "datasets" in other:
-                raise _fail(name, f"pools dataset '{member}', itself a pool: name its datasets")
+                raise fail(name, f"pools dataset '{member}', itself a pool: name its datasets")
             if not isinstance(other, Path) and "bvh" in other:
-                raise _fail(name, f"pools dataset '{member}', a BVH dataset (pools retarget ASFs)")
+                raise fail(name, f"pools dataset '{member}', a BVH dataset (pools retarget ASFs)")
             found = self._resolve(member)
             if isinstance(found, InputError):
                 if not lenient:
-                    raise _fail(name, f"pools dataset '{member}', which is broken: {found}")
+                    raise fail(name, f"pools dataset '{member}', which is broken: {found}")
                 excluded[member] = str(found)
                 continue
             members[member] = found
         if not members:
-            raise _fail(name, "pools no usable dataset")
+            raise fail(name, "pools no usable dataset")
         skeleton = spec.get("skeleton") or next(iter(members.values())).asf
         asf, target = _target(name, skeleton)
         clips: dict[str, str] = {}
@@ -478,12 +426,12 @@ class Datasets:
             )
             if why:
                 if not lenient:
-                    raise _fail(name, f"dataset '{member}' does not fit {asf}: {why}")
+                    raise fail(name, f"dataset '{member}' does not fit {asf}: {why}")
                 excluded[member] = why
                 continue
             for clip, amc in d.clips.items():
                 if clip in clips:
-                    raise _fail(
+                    raise fail(
                         name,
                         f"two clips named '{clip}': {clips[clip]} and {amc} (clip names are AMC "
                         "stems)",
@@ -494,13 +442,13 @@ class Datasets:
                 subjects[clip] = d.subjects.get(clip, member)
             fps.add(d.fps)
         if not clips:
-            raise _fail(name, f"no dataset fits {asf}")
+            raise fail(name, f"no dataset fits {asf}")
         if "fps" in spec:
             rate = float(spec["fps"])
         elif len(fps) == 1:
             rate = fps.pop()
         else:
-            raise _fail(name, f"pools datasets of different frame rates {sorted(fps)}: give fps")
+            raise fail(name, f"pools datasets of different frame rates {sorted(fps)}: give fps")
         return Dataset(name, asf, clips, rate, recorded, subjects, excluded)
 
     def __getitem__(self, name: str) -> Dataset:

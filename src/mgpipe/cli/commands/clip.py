@@ -192,7 +192,7 @@ def _write_pose(out: str, fmt: str, skeleton, root_t, local, fps: float) -> None
 
 def _export_motion(args: argparse.Namespace, fmt: str) -> int:
     """An AMC motion (a synthesis) on its skeleton → BVH, glTF, or AMC again."""
-    from ...evaluate.metrics import load_skeleton
+    from ...evaluate.skeletons import load_skeleton
     from ...io.amc import amc_fps, parse_amc
     from ...motion.kinematics import motion_to_pose
 
