@@ -686,7 +686,9 @@ def test_cli_transition_option_is_recorded_and_streams_like_memory(tiny, tmp_pat
         + ["--seed", "4", "--transition", "inertialize", "--foot-cleanup", "off"]
     )
     assert code == 0
-    assert "transition=inertialize" in out.read_text().splitlines()[1]
+    head = out.read_text().splitlines()[:3]
+    assert head[1] == "# fps: 120"  # the source's frame rate, then the run's own line
+    assert head[2].startswith("# mgpipe ") and "transition=inertialize" in head[2], head
     g = load_graph(gpath, seg)
     s = synthesize(g, seg, 900, seed=4, transition="inertialize", foot_cleanup="off")
     mem = tmp_path / "m.amc"
