@@ -328,7 +328,9 @@ def test_memory_error_while_reading_an_amc_is_typed(work: Path, capsys, monkeypa
 
 def test_usage_errors_are_one_line(capsys) -> None:
     assert run(["convert", "a.asf"]) == 2
-    one_error(capsys, "ERROR amc: expected amc, -o/--output, found none")
+    one_error(capsys, "ERROR --output: expected -o/--output, found none")
+    assert run(["convert", "a.asf", "-o", "x.h5"]) == 2  # an AMC is optional only after a BVH
+    one_error(capsys, "ERROR amc: expected ASF AMC, or one .bvh file, found only a.asf")
     assert run(["nosuchcommand"]) == 2
     one_error(capsys, "ERROR COMMAND: invalid choice")
     assert run(["info", "x.h5", "--bogus"]) == 2
