@@ -1,22 +1,23 @@
-"""Path following: incremental branch and bound over graph walks (docs/follow.md).
+"""Path following: incremental beam search over graph walks (docs/follow.md).
 
-From where the motion is, every walk of the graph covering the next ``horizon`` seconds is a
-candidate. Its cost is the integral over its frames of
+From where the motion is, walks of the graph covering the next ``horizon`` seconds are the
+candidates. Their cost is the integral over their frames of
 
-    |x(t) − P(s(t))|² + behind_weight · max(0, s_ref(t) − s(t))²      (metres², × seconds)
+    d(t)² + behind_weight · max(0, s_ref(t) − σ(t))²      (metres², × seconds)
 
-where x is the root on the ground, s the arc length the root has travelled since the search
-started (re-measured against the path before every search, so corners cut do not accumulate),
-P(s) the path's point at that arc length and s_ref the arc length reached at the sources' median
-speed (the penalty for falling behind). Costs only grow along a walk, so a partial walk that
-already costs more than the best complete one is dropped (the bound); the first ``commit`` seconds
-of the best walk are kept and the search starts again from there.
+where d is the root's distance from the path near where it is along it, σ that arc length, and
+s_ref the arc length the reference pace reaches by then (``reference``: the sources' median
+speed, slowed where the path turns tighter than the data turns at that speed, from the turning
+table). The first term keeps the root on the path, the second keeps it at pace: dawdling costs,
+and a corner the data can only take slowly is planned slowly rather than cut.
 
-A candidate's root track needs no pose: every segment's root track, travel and facing are tabled
-once from the segments file (``tracks``), and a walk's ground transform is composed with the
-report's alignment rule (``blend.align``) on those tables, vectorised over all candidates of a
-search level.
-The planned ``Walk`` is assembled by ``assembly.assemble`` exactly like a random one.
+Walks are extended level by level (one graph step each), all candidates of a level at once; at
+each level the walks that cannot beat the best complete one are dropped (costs only grow), those
+at the same placement are merged, and at most ``max_frontier`` are kept, ranked by cost plus a
+guess of what is still to come. The first ``commit`` seconds of the best walk are kept and the
+search starts again from there. A candidate needs no pose: every segment's root track is tabled
+once (``tracks``) and composed with the report's alignment rule, vectorised over candidates. The
+planned ``Walk`` is assembled by ``assembly.assemble`` exactly like a random one.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from ..core.errors import InputError
 from ..graph.segments import Segments
 from ..motion.blend import GroundTransform
 from .ground_path import GroundPath, project, track
+from .reference import PathReference, path_reference
 from .tracks import SegmentTracks, segment_tracks
 from .walk import Walk, check_start
 from .walkgraph import WalkGraph
@@ -39,13 +41,14 @@ from .walkgraph import WalkGraph
 class FollowParams:
     """Search settings (seconds of motion; weights are unitless)."""
 
-    horizon: float = 3.0  # how far ahead walks are searched
+    horizon: float = 2.0  # how far ahead walks are searched
     commit: float = 1.0  # how much of the best walk is kept per search
     behind_weight: float = 1.0  # weight of the falling-behind term against the distance term
     sample: int = 5  # cost evaluated every `sample` frames (root tracks are smooth)
-    max_frontier: int = 128  # partial walks kept per level (beyond: the cheapest; counted)
+    max_frontier: int = 32  # partial walks kept per level (beyond: the best ranked; counted)
     transition_cost: float = 0.01  # m²·s added per blended transition (fewer seams)
     outlook_heading: float = 1.0  # weight of the heading term when ranking a capped frontier
+    aim: float = 0.5  # metres: the ranking aims at the path this far on from where a walk is
     merge: float = 0.025  # metres (and its angle at 1 m): walks this alike at one node are one
     tolerance: float = 0.5  # metres: a p95 deviation above it is reported as not followed
 
@@ -85,122 +88,125 @@ class FollowStats:
     finished: bool = False
     source_speed: float = float("nan")
     planned: np.ndarray | None = None  # (F, 2) root on the ground as planned, metres
+    reference: PathReference | None = None  # the path with the pace planned along it
 
 
 @dataclass
-class _Level:
+class Level:
     """Partial walks (struct of arrays): last segment, its ground placement and the walk's cost.
 
-    ``ang``, ``wx``, ``wz``: the segment's frames are at ``R_y(ang)·rel + (wx, wz)``; ``s0``: arc
-    length at its first frame; ``f0``: output frame of its first frame; ``parent``: index into the
-    previous level.
+    The segment's frames are at ``pos + rot·rel`` (ground points ``z + i·x``, ``rot`` = e^{iθ});
+    ``s0``: the arc length its frame k is guessed at is ``s0 + travel[k]`` (set from where its
+    last counted frame projected); ``f0``: output frame of its first frame; ``parent``: index into
+    the previous level.
     """
 
     node: np.ndarray
     trans: np.ndarray
-    ang: np.ndarray
-    wx: np.ndarray
-    wz: np.ndarray
+    rot: np.ndarray
+    pos: np.ndarray
     s0: np.ndarray
     f0: np.ndarray
     cost: np.ndarray
     parent: np.ndarray
 
-    def take(self, idx: np.ndarray) -> _Level:
-        return _Level(*(getattr(self, k)[idx] for k in self.__dataclass_fields__))
+    def take(self, idx: np.ndarray) -> Level:
+        return Level(*(getattr(self, k)[idx] for k in self.__dataclass_fields__))
 
     @property
     def size(self) -> int:
         return int(self.node.size)
 
 
-class _Search:
-    """One dataset and path; ``plan`` repeats searches until the path (or the frame cap) is done."""
+def root_level(tabs: SegmentTracks, nodes: np.ndarray, at: complex, heading: float) -> Level:
+    """First steps at ``nodes`` (K,), each placed with its first frame at ground point ``at``
+    facing ``heading``: a search's start (arc 0, frame 0, no cost yet)."""
+    return Level(
+        node=nodes,
+        trans=np.zeros(nodes.size, dtype=bool),
+        rot=np.exp(1j * (heading - tabs.facing0[nodes])),
+        pos=np.full(nodes.size, complex(at)),
+        s0=np.zeros(nodes.size),
+        f0=np.zeros(nodes.size, dtype=np.int64),
+        cost=np.zeros(nodes.size),
+        parent=np.full(nodes.size, -1),
+    )
 
-    def __init__(self, tabs: SegmentTracks, path: GroundPath, params: FollowParams) -> None:
+
+class Search:
+    """Beam search over walks along one reference; ``begin`` sets where a search starts (frame,
+    arc), ``search`` finds the best walk's steps from candidate first steps."""
+
+    def __init__(self, tabs: SegmentTracks, ref: PathReference, params: FollowParams) -> None:
         self.t = tabs
-        self.path = path
+        self.ref = ref
         self.p = params
-        self.stats = FollowStats(source_speed=tabs.speed)
+        self.stats = FollowStats(source_speed=tabs.speed, reference=ref)
         self.h_frames = max(int(round(params.horizon * tabs.fps)), 1)
         self.c_frames = max(int(round(params.commit * tabs.fps)), 1)
-        self.dt = params.sample / tabs.fps
-        self.speed = tabs.speed if math.isfinite(tabs.speed) else 0.0
+        self.dt = tabs.sample / tabs.fps
+        self.e_cost = np.where(tabs.e_trans, params.transition_cost, 0.0)
+        self.e_skip = np.where(tabs.e_trans, tabs.nb, 0)
+        self.deg = np.diff(tabs.offsets)
+        self.begin(0, 0.0)
 
-    # cost of placing segments `node` (K,) with their states; frames before `skip` are not counted
-    def step_cost(self, lv: _Level, skip: np.ndarray) -> np.ndarray:
+    def begin(self, f_start: int, s_now: float) -> None:
+        """The next search starts at output frame ``f_start`` with the root at arc ``s_now``:
+        the reference pace is measured from there (falling behind earlier is not carried)."""
+        self.f_start, self.h_end = f_start, f_start + self.h_frames
+        ahead = np.arange(self.h_frames + self.t.length.max() + 1) / self.t.fps
+        self.s_ref = self.ref.arc_after(s_now, ahead)  # by output frame − f_start
+
+    def step_cost(self, lv: Level, skip: np.ndarray | int) -> np.ndarray:
+        """Cost of the segments of ``lv`` (its frames before ``skip`` not counted: the blend
+        belongs to the previous one); moves each ``s0`` to where its last counted frame lies."""
         t = self.t
-        rel = t.rel[lv.node]  # (K, S, 2)
-        c, s = np.cos(lv.ang)[:, None], np.sin(lv.ang)[:, None]
-        x = lv.wx[:, None] + c * rel[..., 0] + s * rel[..., 1]
-        z = lv.wz[:, None] - s * rel[..., 0] + c * rel[..., 1]
-        sn = lv.s0[:, None] + t.travel[lv.node]
-        px, pz = self.path.at(sn)
-        frame = lv.f0[:, None] + t.ks[None]
-        valid = (
-            (t.ks[None] >= skip[:, None])
-            & (t.ks[None] < t.length[lv.node][:, None])
-            & (frame < self.h_end)
-        )
-        behind = np.maximum(self.s_ref0 + self.speed * (frame - self.f_start) / t.fps - sn, 0.0)
-        e = (x - px) ** 2 + (z - pz) ** 2 + self.p.behind_weight * behind**2
-        return np.where(valid, e, 0.0).sum(axis=1) * self.dt
+        w = lv.pos[:, None] + lv.rot[:, None] * t.rel[lv.node]  # (K, S)
+        trav = t.travel[lv.node]
+        sig, d2 = self.ref.project(w, lv.s0[:, None] + trav)
+        ks = t.ks[None]
+        stop = np.minimum(t.length[lv.node], self.h_end - lv.f0)[:, None]  # counted up to
+        valid = (ks >= np.reshape(skip, (-1, 1))) & (ks < stop)
+        lag = self.s_ref.take(np.maximum(lv.f0 - self.f_start, 0)[:, None] + ks) - sig
+        behind = np.maximum(lag, 0.0)
+        e = d2 + self.p.behind_weight * behind * behind
+        cost = np.where(valid, e, 0.0).sum(axis=1) * self.dt
+        last = np.maximum(np.minimum((stop[:, 0] - 1) // t.sample, t.ks.size - 1), 0)
+        rows = np.arange(lv.size)
+        ok = valid[rows, last]
+        lv.s0 = np.where(ok, sig[rows, last] - trav[rows, last], lv.s0)
+        return cost
 
-    def expand(self, lv: _Level) -> _Level:
+    def expand(self, lv: Level) -> Level:
         """Every successor of every partial walk, placed by the alignment rule, with its cost."""
         t = self.t
-        lo, hi = t.offsets[lv.node], t.offsets[lv.node + 1]
-        cnt = hi - lo
+        cnt = self.deg[lv.node]
         par = np.repeat(np.arange(lv.size), cnt)
-        first = np.repeat(np.cumsum(cnt) - cnt, cnt)
-        child = t.succ[np.arange(par.size) - first + np.repeat(lo, cnt)]
-        pn = lv.node[par]
-        trans = child != t.nat[pn]
-        ang = lv.ang[par]
-        c, s = np.cos(ang), np.sin(ang)
-        # natural successor: same transform, next frame; transition: aligned at frame len − Nb
-        rx = np.where(trans, t.rel_b[pn, 0], t.nat_rel[pn, 0])
-        rz = np.where(trans, t.rel_b[pn, 1], t.nat_rel[pn, 1])
-        # θ_d − θ_o: the new segment's first frame takes the facing the motion has at len − Nb
-        new_ang = np.where(trans, ang + t.facing_b[pn] - t.facing0[child], ang)
-        kid = _Level(
-            node=child,
-            trans=trans,
-            ang=new_ang,
-            wx=lv.wx[par] + c * rx + s * rz,
-            wz=lv.wz[par] - s * rx + c * rz,
-            s0=lv.s0[par] + np.where(trans, t.travel_b[pn], t.nat_travel[pn]),
-            f0=lv.f0[par] + t.length[pn] - np.where(trans, t.nb, 0),
-            cost=lv.cost[par],
+        start = np.cumsum(cnt) - cnt - t.offsets[lv.node]
+        e = np.arange(par.size) - np.repeat(start, cnt)  # edge index
+        rot = lv.rot[par]
+        kid = Level(
+            node=t.succ[e],
+            trans=t.e_trans[e],
+            rot=rot * t.e_rot[e],
+            pos=lv.pos[par] + rot * t.e_rel[e],
+            s0=lv.s0[par] + t.e_travel[e],
+            f0=lv.f0[par] + t.e_frames[e],
+            cost=lv.cost[par] + self.e_cost[e],
             parent=par,
         )
-        kid.cost = kid.cost + self.step_cost(kid, np.where(trans, t.nb, 0))
-        if self.p.transition_cost:
-            kid.cost = kid.cost + np.where(trans, self.p.transition_cost, 0.0)
+        kid.cost += self.step_cost(kid, self.e_skip[e])
         self.stats.candidates += kid.size
         return kid
 
-    def total(self, lv: _Level) -> np.ndarray:
+    def total(self, lv: Level) -> np.ndarray:
         return lv.f0 + self.t.length[lv.node]
 
-    def dive(self, lv: _Level) -> list[_Level]:
-        """A quick complete walk (cheapest step per counted frame) whose cost bounds the search."""
-        i = int(np.argmin(lv.cost))
-        steps = [lv.take(np.array([i]))]
-        while self.total(steps[-1])[0] < self.h_end:
-            kids = self.expand(steps[-1])
-            gain = np.maximum(self.total(kids) - self.total(steps[-1])[0], 1)
-            steps.append(
-                kids.take(np.array([int(np.argmin((kids.cost - steps[-1].cost[0]) / gain))]))
-            )
-        return steps
-
-    def search(self, first: _Level) -> list[_Level]:
-        """Branch and bound over walks from the candidate first steps; the best walk's steps."""
-        best_steps = self.dive(first)
-        bound = float(best_steps[-1].cost[0])
+    def search(self, first: Level) -> list[Level]:
+        """Beam search from the candidate first steps (costed); the best walk's steps."""
         levels = [first]
         best: tuple[int, int] | None = None
+        bound = math.inf
         lv = first
         while True:
             self.stats.levels += 1
@@ -221,14 +227,13 @@ class _Search:
                 self.stats.merged += n_before - keep.size
             if keep.size > self.p.max_frontier:
                 self.stats.capped_levels += 1
-                order = np.argsort(lv.cost[keep] + self.outlook(lv.take(keep)), kind="stable")
-                keep = np.sort(keep[order[: self.p.max_frontier]])
+                rank = lv.cost[keep] + self.outlook(lv.take(keep))
+                keep = np.sort(keep[np.argsort(rank, kind="stable")[: self.p.max_frontier]])
             kids = self.expand(lv.take(keep))
             kids.parent = keep[kids.parent]
             levels.append(kids)
             lv = kids
-        if best is None:
-            return best_steps
+        assert best is not None  # every level advances: some walk reaches the horizon
         steps = []
         li, j = best
         while li >= 0:
@@ -237,123 +242,136 @@ class _Search:
             li -= 1
         return steps[::-1]
 
-    def outlook(self, lv: _Level) -> np.ndarray:
+    def outlook(self, lv: Level) -> np.ndarray:
         """A guess of the cost still to come, to rank partial walks when the frontier is capped
-        (never to bound): the end frame's error held for the rest of the horizon, plus the
-        sideways drift a heading error would cause at the sources' speed."""
+        (never to bound): the end frame's distance and lag held for the rest of the horizon,
+        plus the sideways drift its direction of travel would cause at the reference pace, aimed
+        at the path ``aim`` metres on (pure pursuit: an offset is an error of direction too)."""
         t = self.t
         n = lv.node
-        c, s = np.cos(lv.ang), np.sin(lv.ang)
-        ex, ez = t.rel_end[n, 0], t.rel_end[n, 1]
-        x = lv.wx + c * ex + s * ez
-        z = lv.wz + -s * ex + c * ez
-        se = lv.s0 + t.travel_end[n]
-        px, pz = self.path.at(se)
-        qx, qz = self.path.at(se + 0.5)
-        heading = np.arctan2(qx - px, qz - pz)
-        rest = np.maximum(self.h_end - (lv.f0 + t.length[n]), 0) / t.fps
-        err = (x - px) ** 2 + (z - pz) ** 2
-        drift = (self.speed * rest * np.sin(0.5 * (lv.ang + t.facing_end[n] - heading))) ** 2
-        return rest * (err + self.p.outlook_heading * drift)
+        w = lv.pos + lv.rot * t.rel_end[n]
+        sig, d2 = self.ref.project(w, lv.s0 + t.travel_end[n])
+        end = lv.f0 + t.length[n]
+        behind = np.maximum(self.s_ref.take(np.maximum(end - 1 - self.f_start, 0)) - sig, 0.0)
+        aim = self.ref.at(sig + self.p.aim) - w
+        aim = aim / np.maximum(np.abs(aim), 1e-9)
+        rest = np.maximum(self.h_end - end, 0) / t.fps
+        v = self.ref.pace.take(self.ref.index(sig)[0])
+        # |u − a|/2 = sin(half the angle between unit directions u and a)
+        drift = (0.5 * v * rest * np.abs(lv.rot * t.dir_end[n] - aim)) ** 2
+        return rest * (d2 + self.p.behind_weight * behind**2 + self.p.outlook_heading * drift)
 
-    def merge(self, lv: _Level, keep: np.ndarray) -> np.ndarray:
+    def merge(self, lv: Level, keep: np.ndarray) -> np.ndarray:
         """Of partial walks at the same node, output frame and (within ``merge``) the same
         placement and arc length, keep the cheapest: their futures are the same motion."""
         q = 1.0 / self.p.merge
-        keys = (
-            np.floor(lv.s0[keep] * q),
-            np.floor(np.mod(lv.ang[keep], 2 * math.pi) * q),
-            np.floor(lv.wz[keep] * q),
-            np.floor(lv.wx[keep] * q),
+        pos = lv.pos[keep]
+        key = lv.node[keep].astype(np.int64)
+        for v in (
             lv.f0[keep],
-            lv.node[keep],
-        )
-        order = np.lexsort((lv.cost[keep],) + keys)
-        k = np.stack([a[order] for a in keys], axis=1)
-        first = np.append(True, np.any(k[1:] != k[:-1], axis=1))
+            np.floor(pos.real * q),
+            np.floor(pos.imag * q),
+            np.floor((np.angle(lv.rot[keep]) + math.pi) * q),
+            np.floor(lv.s0[keep] * q),
+        ):  # one int64 key (wrapping multiply): equal placements give equal keys
+            key = key * 1_000_003 + v.astype(np.int64)
+        order = np.lexsort((lv.cost[keep], key))
+        k = key[order]
+        first = np.append(True, k[1:] != k[:-1])
         return np.sort(keep[order[first]])
 
-    def resync(self, root: _Level) -> float:
-        """Re-measure the arc length at the root's frame len − Nb against the path (local
+    def place_root(self, root: Level) -> float:
+        """Re-measure the arc length at the root's frame len − Nb against the path (exact local
         projection); shift the root's ``s0`` to it and return it."""
         t = self.t
         n = int(root.node[0])
-        c, s = math.cos(root.ang[0]), math.sin(root.ang[0])
-        bx, bz = t.rel_b[n]
-        xz = np.array([[root.wx[0] + c * bx + s * bz, root.wz[0] - s * bx + c * bz]])
+        w = complex(root.pos[0] + root.rot[0] * t.rel_b[n])
         guess = float(root.s0[0] + t.travel_b[n])
-        sp, _ = project(self.path, xz, guess - 1.0, guess + 2.0)
+        sp, _ = project(self.ref.path, np.array([[w.imag, w.real]]), guess - 1.0, guess + 2.0)
         root.s0 = np.array([float(sp[0]) - t.travel_b[n]])
         return float(sp[0])
 
-    def plan(
-        self, max_frames: int, start: int | None, graph: WalkGraph
-    ) -> tuple[list[_Level], int]:
-        """Committed steps and the output length (frames)."""
-        t = self.t
-        nodes = graph.nodes if start is None else np.array([start], dtype=np.int64)
-        x0, z0 = self.path.points[0]
-        first = _Level(
-            node=nodes,
-            trans=np.zeros(nodes.size, dtype=bool),
-            ang=self.path.heading - t.facing0[nodes],
-            wx=np.full(nodes.size, x0),
-            wz=np.full(nodes.size, z0),
-            s0=np.zeros(nodes.size),
-            f0=np.zeros(nodes.size, dtype=np.int64),
-            cost=np.zeros(nodes.size),
-            parent=np.full(nodes.size, -1),
-        )
-        self.f_start, self.s_ref0, self.h_end = 0, 0.0, self.h_frames
-        first.cost = self.step_cost(first, np.zeros(nodes.size, dtype=np.int64))
-        committed: list[_Level] = []
-        while True:
-            self.stats.searches += 1
-            steps = self.search(first)
-            limit = self.f_start + self.c_frames
-            keep = [st for k, st in enumerate(steps) if k == 0 or int(st.f0[0]) < limit]
-            committed.extend(keep)
-            root = keep[-1].take(np.array([0]))
-            s_now = self.resync(root)
-            n = int(root.node[0])
-            self.f_start = int(root.f0[0] + t.length[n] - t.nb)
-            self.s_ref0 = s_now
-            self.h_end = self.f_start + self.h_frames
-            if s_now >= self.path.length or self.f_start >= max_frames:
-                break
-            root.cost = np.zeros(1)
-            first = self.expand(root)
-            first.parent[:] = -1
-        track_xz = self.planned_track(committed)
-        s, _ = track(self.path, track_xz)
-        reached = np.flatnonzero(s >= self.path.length - 1e-6)
-        end = int(reached[0]) + 1 if reached.size else self.f_start
-        n = min(end, max_frames, self.f_start)
-        self.stats.finished = bool(reached.size) and end <= n
-        self.stats.planned = track_xz[:n]
-        return committed, n
+    def next_start(self, root: Level) -> tuple[int, float]:
+        """Where the search after committing ``root`` starts: its frame len − Nb and arc."""
+        s_now = self.place_root(root)
+        f = int(root.f0[0] + self.t.length[int(root.node[0])] - self.t.nb)
+        self.begin(f, s_now)
+        return f, s_now
 
-    def planned_track(self, steps: list[_Level]) -> np.ndarray:
-        """Root (x, z) per output frame as planned (a blend window shows the outgoing segment)."""
-        t = self.t
-        node = np.concatenate([st.node for st in steps])
-        ang = np.concatenate([st.ang for st in steps])
-        wx = np.concatenate([st.wx for st in steps])
-        wz = np.concatenate([st.wz for st in steps])
-        f0 = np.concatenate([st.f0 for st in steps])
-        trans = np.concatenate([st.trans for st in steps])
-        total = int(f0[-1] + t.length[node[-1]])
-        rel = t.full[node]  # (S, Lmax, 2)
-        c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
-        x = wx[:, None] + c * rel[..., 0] + s * rel[..., 1]
-        z = wz[:, None] - s * rel[..., 0] + c * rel[..., 1]
-        k = np.arange(rel.shape[1])[None]
-        ok = (k < t.length[node][:, None]) & (k >= np.where(trans, t.nb, 0)[:, None])
-        frame = (f0[:, None] + k)[ok]
-        out = np.empty((total, 2))
-        out[frame, 0] = x[ok]
-        out[frame, 1] = z[ok]
-        return out
+
+def _plan(
+    search: Search, graph: WalkGraph, max_frames: int, start: int | None
+) -> tuple[list[Level], int]:
+    """Committed steps and the output length (frames)."""
+    t, path = search.t, search.ref.path
+    nodes = graph.nodes if start is None else np.array([start], dtype=np.int64)
+    first = root_level(t, nodes, complex(path.points[0, 1], path.points[0, 0]), path.heading)
+    first.cost = search.step_cost(first, 0)
+    committed: list[Level] = []
+    while True:
+        search.stats.searches += 1
+        steps = search.search(first)
+        limit = search.f_start + search.c_frames
+        keep = [st for k, st in enumerate(steps) if k == 0 or int(st.f0[0]) < limit]
+        committed.extend(keep)
+        root = keep[-1].take(np.array([0]))
+        f_next, s_now = search.next_start(root)
+        if s_now >= path.length or f_next >= max_frames:
+            break
+        root.cost = np.zeros(1)
+        first = search.expand(root)
+        first.parent[:] = -1
+    track_xz = planned_track(t, committed)
+    s, _ = track(path, track_xz)
+    reached = np.flatnonzero(s >= path.length - 1e-6)
+    end = int(reached[0]) + 1 if reached.size else search.f_start
+    n = min(end, max_frames, search.f_start)
+    search.stats.finished = bool(reached.size) and end <= n
+    search.stats.planned = track_xz[:n]
+    return committed, n
+
+
+def planned_track(t: SegmentTracks, steps: list[Level]) -> np.ndarray:
+    """Root (x, z) per output frame as planned (a blend window shows the outgoing segment)."""
+    node = np.concatenate([st.node for st in steps])
+    rot = np.concatenate([st.rot for st in steps])
+    pos = np.concatenate([st.pos for st in steps])
+    f0 = np.concatenate([st.f0 for st in steps])
+    trans = np.concatenate([st.trans for st in steps])
+    total = int(f0[-1] + t.length[node[-1]])
+    w = pos[:, None] + rot[:, None] * t.full[node]  # (S, Lmax)
+    k = np.arange(t.full.shape[1])[None]
+    ok = (k < t.length[node][:, None]) & (k >= np.where(trans, t.nb, 0)[:, None])
+    out = np.empty((total, 2))
+    frame = (f0[:, None] + k)[ok]
+    out[frame, 0] = w[ok].imag
+    out[frame, 1] = w[ok].real
+    return out
+
+
+def walk_of(tabs: SegmentTracks, segments: Segments, steps: list[Level], n_frames: int) -> Walk:
+    """The ``Walk`` of committed steps, its first run placed where the planner put it."""
+    node = np.concatenate([st.node for st in steps])
+    trans = np.concatenate([st.trans for st in steps])
+    f0 = np.concatenate([st.f0 for st in steps]).astype(np.int64)
+    total = int(f0[-1] + tabs.length[node[-1]])
+    n0 = int(node[0])
+    mpu = segments.meters_per_unit
+    at = complex(steps[0].pos[0])
+    start_tf = GroundTransform(
+        angle=float(np.angle(steps[0].rot[0])),
+        origin=tuple(float(v) for v in tabs.origin[n0] / mpu),
+        target=(at.imag / mpu, at.real / mpu),
+    )
+    return Walk(
+        nodes=node,
+        transition=trans,
+        output_start=f0,
+        output_stop=np.append(f0[1:], total),
+        n_frames=int(n_frames),
+        total=total,
+        start=start_tf,
+    )
 
 
 def plan_follow(
@@ -364,11 +382,13 @@ def plan_follow(
     *,
     max_frames: int | None = None,
     start: int | None = None,
+    tracks: SegmentTracks | None = None,
 ) -> tuple[Walk, FollowStats]:
     """The walk that follows ``path`` (metres), ending when the path is done or at ``max_frames``.
 
     Without ``max_frames`` the motion is capped at twice the time the path takes at the sources'
     median speed plus 30 s; a path not finished by then is reported by ``stats.finished``.
+    ``tracks``: the segments' tables (``segment_tracks``) when already made for this graph.
     Deterministic: the same inputs give the same walk (ties go to the lower node index).
     """
     params = params or FollowParams()
@@ -376,30 +396,10 @@ def plan_follow(
     check_start(graph, start)
     if max_frames is not None and max_frames <= 0:
         raise InputError.of_param("max_frames", "expected a frame count > 0", f"found {max_frames}")
-    tabs = segment_tracks(segments, graph, params.sample)
+    tabs = tracks if tracks is not None else segment_tracks(segments, graph, params.sample)
     if max_frames is None:
         v = tabs.speed if math.isfinite(tabs.speed) and tabs.speed > 0.05 else 0.05
         max_frames = int(math.ceil((2 * path.length / v + 30.0) * tabs.fps))
-    search = _Search(tabs, path, params)
-    steps, n_frames = search.plan(max_frames, start, graph)
-    node = np.concatenate([st.node for st in steps])
-    trans = np.concatenate([st.trans for st in steps])
-    f0 = np.concatenate([st.f0 for st in steps]).astype(np.int64)
-    total = int(f0[-1] + tabs.length[node[-1]])
-    n0 = int(node[0])
-    mpu = segments.meters_per_unit
-    start_tf = GroundTransform(
-        angle=float(steps[0].ang[0]),
-        origin=tuple(float(v) for v in tabs.origin[n0] / mpu),
-        target=(float(steps[0].wx[0] / mpu), float(steps[0].wz[0] / mpu)),
-    )
-    walk = Walk(
-        nodes=node,
-        transition=trans,
-        output_start=f0,
-        output_stop=np.append(f0[1:], total),
-        n_frames=int(n_frames),
-        total=total,
-        start=start_tf,
-    )
-    return walk, search.stats
+    search = Search(tabs, path_reference(path, tabs.turning, tabs.speed), params)
+    steps, n_frames = _plan(search, graph, max_frames, start)
+    return walk_of(tabs, segments, steps, n_frames), search.stats
