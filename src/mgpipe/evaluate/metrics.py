@@ -321,10 +321,16 @@ def evaluate(
         report["ratios"] = ratios
         report["ratios_median"] = median
     if target is not None:
+        from ..synth.corners import corner_metrics
         from ..synth.ground_path import follow_metrics, median_speed
+        from ..synth.turning import turning_table
 
         speed = median_speed(roots[:-1], fps) if len(roots) > 1 else None
         report["follow"] = follow_metrics(target, roots[-1], fps, speed)
+        if speed is not None and np.isfinite(speed):
+            table = turning_table(roots[:-1], None, fps)
+            report["follow"]["corners"] = corner_metrics(target, roots[-1], fps, speed, table)
+            report["follow"]["turning_table"] = table.rows()
     return report
 
 
@@ -448,6 +454,9 @@ def format_report(report: dict[str, Any]) -> str:
             f"{f['path_length_m']:.1f} m in {f['seconds']:.1f} s"
             + (f" ({ratio:.2f} × the sources' median speed)" if ratio is not None else "")
         )
+        from ..synth.corners import corner_lines
+
+        lines.extend(corner_lines(f.get("corners", [])))
     lines.append(
         f"units: root step mm/frame, acceleration m/s² (|Δ²p|·fps², fps={report['fps']:g}), "
         "skating m/s; contact: " + report["contact_rule"]

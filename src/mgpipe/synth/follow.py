@@ -33,6 +33,7 @@ from ..motion.blend import GroundTransform
 from .ground_path import GroundPath, project, track
 from .reference import PathReference, path_reference
 from .tracks import SegmentTracks, segment_tracks
+from .turning import TurningTable
 from .walk import Walk, check_start
 from .walkgraph import WalkGraph
 
@@ -89,6 +90,7 @@ class FollowStats:
     source_speed: float = float("nan")
     planned: np.ndarray | None = None  # (F, 2) root on the ground as planned, metres
     reference: PathReference | None = None  # the path with the pace planned along it
+    turning: TurningTable | None = None  # what the clips can turn at each speed
 
 
 @dataclass
@@ -141,7 +143,7 @@ class Search:
         self.t = tabs
         self.ref = ref
         self.p = params
-        self.stats = FollowStats(source_speed=tabs.speed, reference=ref)
+        self.stats = FollowStats(source_speed=tabs.speed, reference=ref, turning=tabs.turning)
         self.h_frames = max(int(round(params.horizon * tabs.fps)), 1)
         self.c_frames = max(int(round(params.commit * tabs.fps)), 1)
         self.dt = tabs.sample / tabs.fps

@@ -113,10 +113,12 @@ def clip_turning(xz: np.ndarray, facing: np.ndarray, fps: float) -> tuple[np.nda
 
 
 def turning_table(
-    tracks: Sequence[np.ndarray], facings: Sequence[np.ndarray], fps: float
+    tracks: Sequence[np.ndarray], facings: Sequence[np.ndarray] | None, fps: float
 ) -> TurningTable:
-    """The table from source clips: root tracks (F, 2) in metres and facings (F,) in radians."""
-    parts = [clip_turning(x, f, fps) for x, f in zip(tracks, facings)]
+    """The table from source clips: root tracks (F, 2) in metres and facings (F,) in radians
+    (None: only the root is known, e.g. to ``mgpipe metrics``; the facing column is then NaN)."""
+    faces = facings if facings is not None else [np.zeros(x.shape[0]) for x in tracks]
+    parts = [clip_turning(x, f, fps) for x, f in zip(tracks, faces)]
     speed = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0)
     turn = np.concatenate([p[1] for p in parts]) if parts else np.zeros(0)
     face = np.concatenate([p[2] for p in parts]) if parts else np.zeros(0)
@@ -137,7 +139,7 @@ def turning_table(
             left[i] = np.percentile(lt, QUANTILE)
         if rt.size >= need:
             right[i] = np.percentile(rt, QUANTILE)
-        if m.sum() >= need:
+        if facings is not None and m.sum() >= need:
             facing[i] = np.percentile(np.abs(face[m]), QUANTILE)
     return TurningTable(lo, seconds, left, right, facing, median_speed(list(tracks), fps))
 

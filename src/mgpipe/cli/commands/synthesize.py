@@ -189,6 +189,7 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
 
     from ...graph.segments import read_segments
     from ...synth.assembly import assemble
+    from ...synth.corners import CUT_M, PACE_BAR, corner_lines, corner_metrics
     from ...synth.follow import FollowParams, plan_follow
     from ...synth.footskate.params import cleanup_params
     from ...synth.ground_path import follow_metrics, load_path
@@ -229,9 +230,9 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
         f"{len({int(seg.seg_clip[i]) for i in walk.nodes[used]})} clips, "
         f"{synth.cleanup.frames if synth.cleanup is not None else 0} frames cleaned (feet pinned)"
     )
-    m = follow_metrics(
-        path, synth.root_translation[:, [0, 2]] * seg.meters_per_unit, seg.fps, stats.source_speed
-    )
+    xz = synth.root_translation[:, [0, 2]] * seg.meters_per_unit
+    m = follow_metrics(path, xz, seg.fps, stats.source_speed)
+    corners = corner_metrics(path, xz, seg.fps, stats.source_speed, stats.turning)
     print(
         f"followed {m['progress_m']:.1f} of {path.length:.1f} m in {m['seconds']:.1f} s: "
         f"deviation mean {m['deviation_mean_m']:.3f} m, p95 {m['deviation_p95_m']:.3f} m, "
@@ -239,6 +240,14 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
         f"({stats.searches} searches, {stats.candidates} candidate steps, "
         f"{stats.capped_levels} of {stats.levels} levels capped at {params.max_frontier})"
     )
+    if corners:
+        kept = sum(c["outcome"] == "kept" for c in corners)
+        print(
+            f"corners: {kept} of {len(corners)} kept within {CUT_M:g} m at ≥ {PACE_BAR:g}× the "
+            "sources' median speed"
+        )
+    for line in corner_lines(corners):
+        print(f"WARNING {args.output}: {line}", file=sys.stderr)
     if m["deviation_p95_m"] > params.tolerance:
         print(
             f"WARNING {args.output}: the graph does not follow this path within "
