@@ -42,9 +42,12 @@ def find_corners(path: GroundPath) -> list[tuple[float, float]]:
     edges = np.flatnonzero(np.diff(np.concatenate([[0], hot.astype(np.int8), [0]])))
     out = []
     for a, b in zip(edges[::2], edges[1::2]):  # one per run of "turning" steps (a few)
-        i = a + int(np.argmax(np.abs(turn[a:b])))
-        lo, hi = max(i - 2 * w, 0), min(i + 2 * w, n - 1)
-        out.append(((i + 0.5) * path.step, math.degrees(float(h[hi] - h[lo]))))
+        mag = np.abs(turn[a:b])
+        top = np.flatnonzero(mag >= mag.max() - 1e-9)  # a polyline vertex: a plateau 2w wide
+        mid = a + 0.5 * (int(top[0]) + int(top[-1]))  # steps mid − w … mid + w straddle it
+        i = int(mid)
+        lo, hi = max(i - 2 * w, 0), min(i + 2 * w + 1, n - 1)
+        out.append(((mid + 0.5) * path.step, math.degrees(float(h[hi] - h[lo]))))
     return out
 
 
@@ -88,8 +91,8 @@ def corner_metrics(
             pace=pace,
         )
         half = math.radians(min(abs(angle), 179.0)) / 2
-        # an arc tangent to both legs passes 1/cos(θ/2) − 1 of its radius from the vertex
-        need = CUT_M / (1 / math.cos(half) - 1)
+        # an arc of radius r tangent to both legs is at most r·(1 − cos(θ/2)) from them
+        need = CUT_M / (1 - math.cos(half))
         row["needs_radius_m"] = need
         if table is not None:
             v, r = radius_at(table, angle > 0)

@@ -42,7 +42,7 @@ from .walkgraph import WalkGraph
 class FollowParams:
     """Search settings (seconds of motion; weights are unitless)."""
 
-    horizon: float = 2.0  # how far ahead walks are searched
+    horizon: float = 2.5  # how far ahead walks are searched
     commit: float = 1.0  # how much of the best walk is kept per search
     behind_weight: float = 1.0  # weight of the falling-behind term against the distance term
     sample: int = 5  # cost evaluated every `sample` frames (root tracks are smooth)
