@@ -197,15 +197,22 @@ def test_follows_a_line_and_a_figure_eight_closely(walk16):
 
 
 def test_without_the_search_a_walk_does_not_follow(walk16):
-    """The deviation figure can fail: a random walk from the same start leaves the path."""
+    """The deviation figure can fail: random walks from the same start and placement leave the
+    path (the start the planner picks begins a long straight clip, so one seed alone may not)."""
     from mgpipe.synth.walk import plan_walk
 
-    path, walk, _, _, _ = _follow(walk16, "line:15")
-    rnd = plan_walk(walk16["graph"], walk16["seg"], walk.n_frames, seed=3, start=int(walk.nodes[0]))
-    rnd.start = walk.start
-    xz = assemble(walk16["seg"], rnd).root_translation[:, [0, 2]]
-    m = follow_metrics(path, xz * walk16["seg"].meters_per_unit, walk16["seg"].fps)
-    assert m["deviation_mean_m"] > 0.5, m
+    path, walk, _, _, xz = _follow(walk16, "line:15")
+    followed = follow_metrics(path, xz, walk16["seg"].fps)["deviation_mean_m"]
+    devs = []
+    for seed in range(8):
+        rnd = plan_walk(
+            walk16["graph"], walk16["seg"], walk.n_frames, seed=seed, start=int(walk.nodes[0])
+        )
+        rnd.start = walk.start
+        xz = assemble(walk16["seg"], rnd).root_translation[:, [0, 2]]
+        m = follow_metrics(path, xz * walk16["seg"].meters_per_unit, walk16["seg"].fps)
+        devs.append(m["deviation_mean_m"])
+    assert np.median(devs) > 5 * followed and max(devs) > 0.5, (followed, devs)
 
 
 def test_transition_cost_trades_seams_for_deviation(walk16):
