@@ -243,6 +243,35 @@ def test_cli_follow_writes_the_motion_and_metrics_measure_it(walk16, tmp_path, c
     assert again["deviation_max_m"] == rep["follow"]["deviation_max_m"]
 
 
+@pytest.mark.slow
+def test_cli_follow_reports_every_corner_and_names_the_limit(walk16, tmp_path, capsys):
+    """A zigzag's corners: the log says how many were kept and warns for each other one with
+    the limit; metrics.json has the same outcomes (from the written motion) and the table."""
+    seg = walk16["seg"]
+    out, js = tmp_path / "z.amc", tmp_path / "m.json"
+    args = [str(walk16["gpath"]), seg.path, "-o", str(out), "--follow", "zigzag:3", "--frames"]
+    assert main(["synthesize", *args, "1440"]) == 0
+    said = capsys.readouterr()
+    line = [x for x in said.out.splitlines() if x.startswith("corners: ")]
+    assert len(line) == 1, said.out
+    kept, total = (int(v) for v in line[0].split()[1:4:2])
+    warned = [x for x in said.err.splitlines() if ": corner at " in x]
+    assert all("limit: " in x for x in warned), warned
+    asf = walk16["root"] / "16.asf"
+    srcs = sorted(walk16["root"].glob("*.amc"))
+    assert main(["metrics", str(out), "--asf", str(asf), "--sources", *map(str, srcs),
+                 "--follow", "zigzag:3", "--json", str(js)]) == 0  # fmt: skip
+    f = json.loads(js.read_text())["follow"]
+    rows = [r for r in f["corners"] if r["reached"]]
+    assert total == len(f["corners"]) == 7 and len(rows) >= 3  # 12 s: past three corners
+    assert sum(r["outcome"] == "kept" for r in f["corners"]) == kept
+    assert len(warned) == len(rows) - kept  # one per corner reached and not kept
+    for r in rows:
+        assert (r["outcome"] == "kept") == (r["deviation_max_m"] <= 0.25 and r["pace"] >= 0.7), r
+        assert r["needs_radius_m"] == pytest.approx(0.25 / (1 - math.sqrt(0.5)), rel=1e-3)
+    assert any(r["left_deg_s"] for r in f["turning_table"] if r["left_deg_s"] is not None)
+
+
 def test_cli_follow_a_finished_path_says_no_warning(walk16, tmp_path, capsys):
     """line:4 ends where the planned track ends it; the written root falls a few millimetres
     short (the blends): that is finished, not "the frame cap"."""

@@ -124,14 +124,11 @@ def corner_metrics(
 
 
 def corner_lines(rows: list[dict[str, Any]]) -> list[str]:
-    """One line per corner that was not kept (for the log and the warning)."""
+    """One line per corner reached and not kept (for the log and the warning)."""
     lines = []
     for r in rows:
-        if r.get("outcome") in ("kept", None):
-            continue
-        if not r.get("reached"):
-            lines.append(f"corner at {r['arc_m']:.1f} m ({r['angle_deg']:+.0f}°): not reached")
-            continue
+        if not r.get("reached") or r.get("outcome") == "kept":
+            continue  # a corner not reached is the path's progress, reported as such
         lines.append(
             f"corner at {r['arc_m']:.1f} m ({r['angle_deg']:+.0f}°): {r['outcome']}, "
             f"{r['deviation_max_m']:.2f} m off at {r['pace']:.2f}× pace"

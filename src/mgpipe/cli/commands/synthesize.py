@@ -242,9 +242,10 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
     )
     if corners:
         kept = sum(c["outcome"] == "kept" for c in corners)
+        gone = sum(not c["reached"] for c in corners)
         print(
             f"corners: {kept} of {len(corners)} kept within {CUT_M:g} m at ≥ {PACE_BAR:g}× the "
-            "sources' median speed"
+            "sources' median speed" + (f" ({gone} not reached)" if gone else "")
         )
     for line in corner_lines(corners):
         print(f"WARNING {args.output}: {line}", file=sys.stderr)
