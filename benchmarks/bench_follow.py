@@ -84,7 +84,7 @@ def main() -> int:
     args = ap.parse_args()
     params = FollowParams()
     print(
-        f"defaults: horizon {params.horizon:g} s, commit {params.commit:g} s, "
+        f"defaults: horizon {params.horizon or 'auto'} s, commit {params.commit:g} s, "
         f"max_frontier {params.max_frontier}, transition_cost {params.transition_cost:g}, "
         f"behind_weight {params.behind_weight:g}; load average {os.getloadavg()[0]:.1f} "
         f"({os.cpu_count()} CPUs)"

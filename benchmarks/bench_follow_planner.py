@@ -35,7 +35,7 @@ from mgpipe.graph.segments import write_segments
 from mgpipe.io.store import convert
 from mgpipe.synth.assembly import assemble
 from mgpipe.synth.corners import corner_metrics
-from mgpipe.synth.follow import FollowParams, plan_follow
+from mgpipe.synth.follow import FollowParams, auto_horizon, plan_follow
 from mgpipe.synth.ground_path import load_path, median_speed, shape_vertices
 from mgpipe.synth.tracks import segment_tracks
 from mgpipe.synth.walkgraph import load_graph
@@ -110,7 +110,7 @@ def main() -> int:
 
     p = FollowParams(**{k: type(getattr(FollowParams(), k))(v) for k, v in _pairs(args.set)})
     print(
-        f"new: horizon {p.horizon:g} s, max_frontier {p.max_frontier}, sample {p.sample}; "
+        f"new: horizon {p.horizon or 'auto'} s, max_frontier {p.max_frontier}, sample {p.sample}; "
         "old: its defaults (3 s, 128, 5); "
         f"load average {os.getloadavg()[0]:.1f} ({os.cpu_count()} CPUs)"
     )
@@ -129,7 +129,13 @@ def main() -> int:
             off = seg.clip_offset.tolist()
             v_src = median_speed([xz[a:b] for a, b in zip(off[:-1], off[1:])], seg.fps)
             table = segment_tracks(seg, graph, 5).turning
-            print(f"{ds}: sources' median speed {v_src:.3f} m/s; turning table (deg/s, 95th pct):")
+            used = auto_horizon(p, graph).horizon
+            deg = np.mean([graph.targets[int(i)].size for i in graph.nodes])
+            print(
+                f"{ds}: {graph.nodes.size} nodes, {deg:.1f} successors per node, horizon "
+                f"{used:g} s; sources' median speed {v_src:.3f} m/s; turning table (deg/s, 95th "
+                "pct):"
+            )
             for r in table.rows():
                 if r["seconds"] >= 0.25:
                     print(

@@ -196,6 +196,18 @@ def test_follows_a_line_and_a_figure_eight_closely(walk16):
     assert m["progress_ratio"] >= 0.9, m
 
 
+def test_the_horizon_is_as_given_or_by_the_graphs_connectivity(walk16):
+    _, _, stats, _, _ = _follow(walk16, "line:3")
+    g = walk16["graph"]
+    deg = np.mean([g.targets[int(i)].size for i in g.nodes])
+    assert deg >= 4 and stats.horizon == 2.5  # the embedded walk: ~7 successors per node
+    _, _, stats, _, _ = _follow(walk16, "line:3", params=FollowParams(horizon=1.5))
+    assert stats.horizon == 1.5
+    with pytest.raises(InputError, match="commit"):
+        FollowParams(horizon=0.5, commit=1.0).check()
+    FollowParams(commit=2.0).check()  # auto horizon: never shorter than the commit
+
+
 def test_without_the_search_a_walk_does_not_follow(walk16):
     """The deviation figure can fail: random walks from the same start and placement leave the
     path (the start the planner picks begins a long straight clip, so one seed alone may not)."""

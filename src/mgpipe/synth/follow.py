@@ -22,6 +22,7 @@ planned ``Walk`` is assembled by ``assembly.assemble`` exactly like a random one
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -42,7 +43,7 @@ from .walkgraph import WalkGraph
 class FollowParams:
     """Search settings (seconds of motion; weights are unitless)."""
 
-    horizon: float = 2.5  # how far ahead walks are searched
+    horizon: float | None = None  # s searched ahead; None: by the graph's connectivity (below)
     commit: float = 1.0  # how much of the best walk is kept per search
     behind_weight: float = 1.0  # weight of the falling-behind term against the distance term
     sample: int = 5  # cost evaluated every `sample` frames (root tracks are smooth)
@@ -57,9 +58,11 @@ class FollowParams:
         """Each setting in its range, naming the first that is not (the CLI shows its flag)."""
         for name in ("horizon", "commit"):
             v = getattr(self, name)
+            if v is None and name == "horizon":
+                continue
             if not (math.isfinite(v) and v > 0):
                 raise InputError.of_param(name, "expected seconds > 0", f"found {v:g}")
-        if self.commit > self.horizon:
+        if self.horizon is not None and self.commit > self.horizon:
             raise InputError.of_param(
                 "commit",
                 f"expected at most the horizon ({self.horizon:g} s)",
@@ -74,6 +77,21 @@ class FollowParams:
         for name in ("sample", "max_frontier"):
             if getattr(self, name) < 1:
                 raise InputError.of_param(name, "expected ≥ 1", f"found {getattr(self, name)}")
+
+
+HORIZON_DENSE_S = 2.5  # default horizon when the graph has ≥ DENSE_DEGREE successors per node
+HORIZON_SPARSE_S = 3.0  # … else: with few transitions a turn takes more steps to reach
+DENSE_DEGREE = 4.0
+
+
+def auto_horizon(params: FollowParams, graph: WalkGraph) -> FollowParams:
+    """``params`` with its horizon set: as given, else by the graph's mean successors per node
+    (docs/follow.md: walk, 7.1 per node, 2.5 s; walker_fwd3, 2.1, 3 s)."""
+    if params.horizon is not None:
+        return params
+    deg = np.mean([graph.targets[int(i)].size for i in graph.nodes]) if graph.nodes.size else 0
+    h = HORIZON_DENSE_S if deg >= DENSE_DEGREE else HORIZON_SPARSE_S
+    return dataclasses.replace(params, horizon=max(h, params.commit))
 
 
 @dataclass
@@ -91,6 +109,7 @@ class FollowStats:
     planned: np.ndarray | None = None  # (F, 2) root on the ground as planned, metres
     reference: PathReference | None = None  # the path with the pace planned along it
     turning: TurningTable | None = None  # what the clips can turn at each speed
+    horizon: float = float("nan")  # the horizon searched (s): as given or ``auto_horizon``
 
 
 @dataclass
@@ -143,7 +162,9 @@ class Search:
         self.t = tabs
         self.ref = ref
         self.p = params
-        self.stats = FollowStats(source_speed=tabs.speed, reference=ref, turning=tabs.turning)
+        self.stats = FollowStats(
+            source_speed=tabs.speed, reference=ref, turning=tabs.turning, horizon=params.horizon
+        )
         self.h_frames = max(int(round(params.horizon * tabs.fps)), 1)
         self.c_frames = max(int(round(params.commit * tabs.fps)), 1)
         self.dt = tabs.sample / tabs.fps
@@ -396,6 +417,7 @@ def plan_follow(
     params = params or FollowParams()
     params.check()
     check_start(graph, start)
+    params = auto_horizon(params, graph)
     if max_frames is not None and max_frames <= 0:
         raise InputError.of_param("max_frames", "expected a frame count > 0", f"found {max_frames}")
     tabs = tracks if tracks is not None else segment_tracks(segments, graph, params.sample)

@@ -216,7 +216,7 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
     if cleanup is not None:
         synth = clean_synthesis(seg, synth, cleanup)
     note = (
-        f"follow={path.describe()} horizon={params.horizon:g} commit={params.commit:g} "
+        f"follow={path.describe()} horizon={stats.horizon:g} commit={params.commit:g} "
         f"transition_cost={params.transition_cost:g} frames={args.n_frames} "
         f"start={int(walk.nodes[0])} segments={seg.fingerprint}"
         f"{' hard-cut' if args.hard_cut else ''} {_transition_note(args)}"
