@@ -11,13 +11,17 @@ a planted foot pivots). The toe tips (end of ``ltoes``/``rtoes``) are not used: 
 noisiest markers and are carried rigidly by the foot. A skeleton without ``lfoot``/``rfoot`` has no
 contact points: its labels are all False and nothing is pinned.
 
-Rule, per clip and point, in SI units (positions × metres per unit, speed = central difference):
+Rule, per clip and point, in SI units (positions × metres per unit; speed = the *horizontal*
+speed, central difference over ±1/60 s):
 
 - ground = the point's resting height in the clip: the median height of its slow frames (clips
   stand on different floors; a heel and a toe rest at different heights above the floor);
-- a contact starts where height ≤ ground + 1.5 cm **and** speed ≤ 0.2 m/s, and lasts while
-  height ≤ ground + 2 cm **and** speed ≤ 0.35 m/s (hysteresis: no flicker at the thresholds);
-  tight in height, so a heel that starts to lift is let go (pinning it would straighten the leg);
+- a contact starts where height ≤ ground + 2 cm **and** speed ≤ 0.3 m/s, and lasts while
+  height ≤ ground + 3 cm **and** speed ≤ 0.5 m/s (hysteresis: no flicker at the thresholds).
+  Horizontal, because a planted point that rolls (a heel lifting, a toe taking the weight)
+  moves up, not along the floor: with the 3-D speed a run's 0.1-s stance, all landing and lift,
+  was mostly missed. The hold speed is the literature's low-and-slow limit (0.5 m/s);
+  ``benchmarks/contact_agreement.py`` checks the labels against that rule on every shared set;
 - gaps of at most 3 frames (at 120 fps; the rule is in seconds) inside a contact are filled, then
   contacts shorter than 6 frames are dropped, and a foot whose heel and toe are both off for at
   most 3 frames stays in contact (``bridge``).
@@ -40,10 +44,11 @@ class ContactRule:
     """Thresholds of the contact labels (metres, m/s, seconds)."""
 
     low_percentile: float = 5.0
-    height_on: float = 0.015
-    height_off: float = 0.02
-    speed_on: float = 0.2
-    speed_off: float = 0.35
+    height_on: float = 0.02
+    height_off: float = 0.03
+    speed_on: float = 0.3  # horizontal
+    speed_off: float = 0.5
+    speed_span: float = 1 / 60  # speed = central difference over ± this
     max_gap: float = 3 / 120
     min_duration: float = 6 / 120
 
@@ -51,7 +56,8 @@ class ContactRule:
         return (
             "heel = foot bone start, toe = foot bone end; ground = median height of the slow "
             f"frames per clip and point; on: height <= ground + {self.height_on} m "
-            f"and speed <= {self.speed_on} m/s; hold: <= {self.height_off} m and "
+            f"and horizontal speed (over +-{self.speed_span:.4g} s) <= {self.speed_on} m/s; "
+            f"hold: <= {self.height_off} m and "
             f"<= {self.speed_off} m/s; gaps <= {self.max_gap:.4g} s filled; contacts < "
             f"{self.min_duration:.4g} s dropped"
         )
@@ -128,6 +134,17 @@ def ground_heights(y: np.ndarray, speed: np.ndarray, rule: ContactRule = DEFAULT
     return out
 
 
+def horizontal_speed(points: np.ndarray, fps: float, span: float) -> np.ndarray:
+    """(F, P) horizontal speed of points (F, P, 3): central difference over ± ``span`` seconds
+    (at least one frame), one-sided at the ends."""
+    f = points.shape[0]
+    k = max(int(round(span * fps)), 1)
+    i = np.arange(f)
+    hi, lo = np.minimum(i + k, f - 1), np.maximum(i - k, 0)
+    d = points[hi][..., [0, 2]] - points[lo][..., [0, 2]]
+    return np.linalg.norm(d, axis=-1) * (fps / np.maximum(hi - lo, 1))[:, None]
+
+
 def detect(points: np.ndarray, fps: float, rule: ContactRule = DEFAULT_RULE) -> np.ndarray:
     """Contact labels of one clip. ``points``: (F, P, 3) positions in metres → (F, P) bool."""
     points = np.asarray(points, dtype=float)
@@ -135,11 +152,7 @@ def detect(points: np.ndarray, fps: float, rule: ContactRule = DEFAULT_RULE) -> 
     out = np.zeros(points.shape[:2], dtype=bool)
     if f < 3:
         return out
-    v = np.empty(points.shape)
-    v[1:-1] = (points[2:] - points[:-2]) * (0.5 * fps)
-    v[0] = (points[1] - points[0]) * fps
-    v[-1] = (points[-1] - points[-2]) * fps
-    speed = np.linalg.norm(v, axis=-1)
+    speed = horizontal_speed(points, fps, rule.speed_span)
     y = points[..., 1]
     h = y - ground_heights(y, speed, rule)
     on = (h <= rule.height_on) & (speed <= rule.speed_on)

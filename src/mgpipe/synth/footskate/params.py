@@ -16,8 +16,9 @@ SCOPES = ("all", "seams")  # every contact, or only the contacts near a blend
 FOOT_CLEANUP = (*SCOPES, "off")  # a synthesis' choice (``foot_cleanup``): a scope, or no cleanup
 DEFAULT_FOOT_CLEANUP = "all"
 
-EASE_SECONDS = 0.1  # ease in before and out after a contact …
-EASE_OFFSET_M = 0.02  # … longer for an offset above this (0.1 s per 2 cm, at most 0.3 s)
+EASE_SECONDS = 0.1  # a foot's turn-in after a both-planted phase; the lowering's filters
+SWING_SECONDS = 0.3  # the longest a foot is eased onto or off its pins through a swing
+PACE_MPS = 0.1  # the ease's progress per second beside the foot's own travel (m/s)
 LEASH_M = np.inf  # optional leash: a pin kept within this of the synthesised point (none:
 # where a pin is out of reach the leg gives instead, measured better: docs/formats.md)
 MAX_LOWER_M = 0.06  # the root may be lowered this much where a pin is out of easy reach
@@ -35,7 +36,8 @@ class CleanupParams:
     pins the capture's own small slides."""
 
     scope: str = DEFAULT_FOOT_CLEANUP
-    ease_seconds: float = EASE_SECONDS  # ease in before and out after a contact
+    ease_seconds: float = EASE_SECONDS  # turn-in after a both-planted phase, lowering filters
+    swing_seconds: float = SWING_SECONDS  # longest ease onto or off the pins (each end of a gap)
     leash: float = LEASH_M  # metres a pin may be from the synthesised point (inf: no leash)
     max_lower: float = MAX_LOWER_M  # metres the root may be lowered towards an out-of-reach pin
     knee_sigma: float = KNEE_SIGMA  # frames: smoothing of the knee changes (0: none)
@@ -46,6 +48,7 @@ class CleanupParams:
                 "scope", f"expected one of {', '.join(SCOPES)}", f"found {self.scope!r}"
             )
         _check_number("ease_seconds", self.ease_seconds, "expected seconds ≥ 0")
+        _check_number("swing_seconds", self.swing_seconds, "expected seconds ≥ 0")
         _check_number("max_lower", self.max_lower, "expected metres ≥ 0 (inf: no cap)", inf=True)
         _check_number("knee_sigma", self.knee_sigma, "expected frames ≥ 0")
         _check_number("leash", self.leash, "expected metres > 0 (inf: none)", inf=True)
@@ -55,6 +58,10 @@ class CleanupParams:
     def ease(self, fps: float) -> int:
         """The ease in frames at ``fps``."""
         return int(round(self.ease_seconds * fps))
+
+    def swing(self, fps: float) -> int:
+        """The longest ease through a swing, in frames at ``fps``."""
+        return int(round(self.swing_seconds * fps))
 
 
 def cleanup_params(foot_cleanup: str) -> CleanupParams | None:

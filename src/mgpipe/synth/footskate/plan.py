@@ -1,13 +1,16 @@
 """Contact plans: where each planted foot is pinned, and how it is drawn onto its pins and let go
 (docs/formats.md, "Footskate cleanup").
 
-Per foot, every *contact interval* (a run of frames where its heel or toe is planted) is pinned:
-the pinned point stays at one world position — where its contact started, moved with the rest of
-the interval's pins onto the mean of the synthesised foot over the interval — while heel and toe
-are both planted both stay (the foot lies still), while only one is the other follows the
-captured foot direction, turned in smoothly after a both-planted phase. Before an interval the
-foot is drawn onto its pins, after it the remaining offset decays, so nothing pops. Loops run
-over the phases of one interval (heel, both, toe: a handful), never over frames.
+Per foot, every *contact interval* (a run of frames where its heel or toe is planted) is pinned
+in the ground plane: the pinned point keeps one horizontal position — where its contact started,
+moved with the rest of the interval's pins onto the mean of the synthesised foot over the
+interval — and its captured height (never below the floor): sliding is horizontal, and holding a
+lifting heel down would straighten the leg. While heel and toe are both planted both stay (the
+foot lies still), while only one is the other follows the captured foot direction, turned in
+smoothly after a both-planted phase. Through the swing between two contacts the foot is carried
+from the offset it left one with to the offset the next needs, in step with its own horizontal
+travel (``ease_targets``), so nothing pops and a slow foot near the floor is not hurried. Loops
+run over the phases of one interval (heel, both, toe: a handful), never over frames.
 """
 
 from __future__ import annotations
@@ -81,8 +84,9 @@ def plan_contacts(
     ``heel``/``toe``: its labels (N,).
 
     An interval is a run of phases (heel only, both, toe only, …). Its first phase pins what it
-    labels where it starts; each later phase starts where the previous phase's rule put the foot,
-    so the pins hand over without a jump. Single-point phases turn the foot from its entering
+    labels where it starts (in the ground plane: a pinned point keeps its synthesised height);
+    each later phase starts where the previous phase's rule put the foot, so the pins hand over
+    without a jump. Single-point phases turn the foot from its entering
     direction to the captured one over ``ease`` frames. With ``centre`` the whole interval's pins
     are then moved, rigidly and in the ground plane, by the mean offset of the synthesised foot
     from them over the interval: a blend inside a contact drags the synthesised foot by up to
@@ -114,19 +118,34 @@ def plan_contacts(
     pin_b = np.zeros((r, 3))
     d_in = np.zeros((r, 3))
 
+    def pins(k: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Phase k's pins at frames t: their ground position, the synthesised height."""
+        pa, pb = pin_a[k].copy(), pin_b[k].copy()
+        pa[:, 1], pb[:, 1] = ankle[t, 1], ball[t, 1]
+        return pa, pb
+
     def direction(k: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Foot direction of phase k at frames t (both-planted phases: fixed by the pins)."""
+        """Foot direction of phase k at frames t. Both planted: the heading the pins fix, the
+        captured pitch (the heel may start to rise about the ball, as captured)."""
         w = np.where(rank[k] > 0, _smooth((t - s[k]) / max(ease, 1)), 1.0)[:, None]
         free = _unit((1.0 - w) * d_in[k] + w * src_dir[t])
-        return np.where((c[k] == 3)[:, None], _unit(pin_b[k] - pin_a[k]), free)
+        head = pin_b[k] - pin_a[k]
+        head[:, 1] = 0.0
+        pitch = np.clip(src_dir[t, 1], -1.0, 1.0)
+        flat = _unit(head) * np.sqrt(1.0 - pitch**2)[:, None]
+        flat[:, 1] = pitch
+        return np.where((c[k] == 3)[:, None], flat, free)
 
     def place(k: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(ankle, ball) of phase k at frames t."""
+        """(ankle, ball) of phase k at frames t: a pinned toe holds the ball and the ankle
+        follows the foot's direction (both planted too: the foot pivots about its ball); a
+        pinned heel alone holds the ankle."""
         dk = direction(k, t)
         ell = length[t][:, None]
-        heel_pinned = (c[k] & 1).astype(bool)[:, None]
-        a = np.where(heel_pinned, pin_a[k], pin_b[k] - ell * dk)
-        b = np.where((c[k] & 2).astype(bool)[:, None], pin_b[k], a + ell * dk)
+        pa, pb = pins(k, t)
+        toe_pinned = (c[k] & 2).astype(bool)[:, None]
+        a = np.where(toe_pinned, pb - ell * dk, pa)
+        b = np.where(toe_pinned, pb, a + ell * dk)
         # the leash: each point keeps within ``radius`` of the synthesised one
         return ankle[t] + leash(a - ankle[t], radius), ball[t] + leash(b - ball[t], radius)
 
@@ -163,45 +182,67 @@ def ease_targets(
     plan: FootPlan,
     end_ankle: np.ndarray,
     end_ball: np.ndarray,
-    ease: int,
-    offset_ref: float = np.inf,
+    longest: int,
+    pace: float,
+    quiet: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Targets of the ease frames around each interval: (ankle, ball, mask), (N,3)/(N,).
+    """Targets of the frames between contacts: (ankle, ball, mask), (N,3)/(N,).
 
-    Ease-out: the offset the foot actually had at the interval's last frame
-    (``end_ankle``/``end_ball`` (I,3), where the legs got it, which may fall short of the pins)
-    decays by a smoothstep over ``ease`` frames, or longer for an offset above ``offset_ref`` (ASF
-    units): ``ease·offset/offset_ref``, at most ``3·ease``, and always over before the next
-    contact. Ease-in, alike backwards in time: the offset of the first frame's pins from the
-    synthesised foot (a centred pin, or one raised to the floor) sets in over the frames before,
-    never before the previous contact's end.
+    Each contact leaves the foot with an offset from the synthesised one (``end_ankle``/
+    ``end_ball`` (I,3): where the legs got it at the interval's last frame, which may fall short
+    of the pins) and the next needs the offset of its first frame's pins. Through the gap the
+    offset goes from one to the other by a smoothstep of the foot's *progress*: its horizontal
+    travel plus ``pace`` (ASF units per frame) for every frame, so it moves while the foot
+    swings and barely while it is slow near the floor (an ease in time hurried the foot there,
+    and a low fast foot is what skates). A gap longer than ``2·longest`` frames is eased over
+    ``longest`` frames at each end, with no offset between; before the first contact and after
+    the last, the offset is eased from and to 0. ``quiet`` (N,) marks contacts left unpinned
+    (out of scope): they keep offset 0, so the foot is not moved while it stands there.
     """
     n = ankle.shape[0]
     mask = np.zeros(n, dtype=bool)
-    if ease <= 0 or plan.starts.size == 0:
+    if plan.starts.size == 0 or n == 0:
         return ankle.copy(), ball.copy(), mask
     u0, u1 = plan.starts, plan.stops
-    big = np.iinfo(np.int64).max
-    gap = u0[1:] - u1[:-1]
-    k = np.arange(1, 3 * ease + 1)
-    da, db = np.zeros((n, 3)), np.zeros((n, 3))
-    ends = (
-        (u1 - 1, end_ankle - ankle[u1 - 1], end_ball - ball[u1 - 1], np.append(gap, big), 1),
-        (u0, plan.ankle[u0] - ankle[u0], plan.ball[u0] - ball[u0], np.insert(gap, 0, big), -1),
-    )
-    for edge, off_a, off_b, room, sign in ends:  # ease-out, ease-in
-        # a larger offset eases over longer (up to 3 eases): the leg moves at a bounded pace
-        size = np.maximum(np.linalg.norm(off_a, axis=1), np.linalg.norm(off_b, axis=1))
-        length = np.clip(np.round(ease * size / offset_ref), ease, 3 * ease).astype(np.int64)
-        # … and within the gap to the neighbouring contact
-        length = np.minimum(length, room)
-        w = (1.0 - _smooth(k[None] / (length[:, None] + 1.0))).ravel()[:, None]
-        idx = np.repeat(np.arange(u0.size), k.size)
-        t_ease = (edge[:, None] + sign * k[None]).ravel()
-        ok = (t_ease >= 0) & (t_ease < n) & (w[:, 0] > 0)
-        ok &= ~plan.contact[np.clip(t_ease, 0, n - 1)]
-        t, i = t_ease[ok], idx[ok]
-        np.add.at(da, t, w[ok] * off_a[i])
-        np.add.at(db, t, w[ok] * off_b[i])
-        mask[t] = True
-    return ankle + da, ball + db, mask
+    off = [plan.ankle[u0] - ankle[u0], plan.ball[u0] - ball[u0]]  # entering each interval
+    off += [end_ankle - ankle[u1 - 1], end_ball - ball[u1 - 1]]  # leaving it
+    if quiet is not None and quiet.any():
+        q0, q1 = runs(quiet & ~plan.contact)
+        order = np.argsort(np.concatenate([u0, q0]), kind="stable")
+        u0, u1 = np.concatenate([u0, q0])[order], np.concatenate([u1, q1])[order]
+        off = [np.concatenate([x, np.zeros((q0.size, 3))])[order] for x in off]
+    zero = np.zeros((1, 3))
+    next_a, next_b = (np.concatenate([x, zero]) for x in off[:2])  # per gap, the offsets it joins
+    prev_a, prev_b = (np.concatenate([zero, x]) for x in off[2:])
+    lo = np.concatenate([[0], u1])  # gap [lo, hi)
+    hi = np.concatenate([u0, [n]])
+    mid = 0.5 * (ankle + ball)
+    step = np.linalg.norm(np.diff(mid[:, [0, 2]], axis=0), axis=1) + pace
+    prog = np.concatenate([[0.0], np.cumsum(step)])  # progress at each frame
+    size = hi - lo
+    gap = np.repeat(np.arange(lo.size), size)
+    t = lo[gap] + np.arange(gap.size) - np.repeat(np.cumsum(size) - size, size)
+    if t.size == 0:
+        return ankle.copy(), ball.copy(), mask
+    # the two frames a gap's ease runs between: its contacts' last and first frames (or the
+    # motion's ends); a long gap eases over ``longest`` frames at each end instead
+    a0 = np.maximum(lo - 1, 0)
+    b0 = np.minimum(hi, n - 1)
+    long = size > 2 * longest
+    g_lo, g_hi, g_long = a0[gap], b0[gap], long[gap]
+    span = np.maximum(prog[g_hi] - prog[g_lo], 1e-12)
+    u = (prog[t] - prog[g_lo]) / span
+    out_end = np.minimum(lo + longest, n - 1)[gap]
+    in_start = np.maximum(hi - longest - 1, 0)[gap]
+    u_out = (prog[t] - prog[g_lo]) / np.maximum(prog[out_end] - prog[g_lo], 1e-12)
+    u_in = (prog[g_hi] - prog[t]) / np.maximum(prog[g_hi] - prog[in_start], 1e-12)
+    w_prev = np.where(g_long, 1.0 - _smooth(u_out), 1.0 - _smooth(u))[:, None]
+    w_next = np.where(g_long, 1.0 - _smooth(u_in), _smooth(u))[:, None]
+    da = w_prev * prev_a[gap] + w_next * next_a[gap]
+    db = w_prev * prev_b[gap] + w_next * next_b[gap]
+    moved = (np.abs(da).max(axis=1) > 0) | (np.abs(db).max(axis=1) > 0)
+    a2, b2 = ankle.copy(), ball.copy()
+    a2[t] += da
+    b2[t] += db
+    mask[t[moved]] = True
+    return a2, b2, mask

@@ -14,7 +14,7 @@ from ...core.blas import blas_one_thread
 from ...motion.ik import Leg, chain_pose, find_legs, leg_matrices, leg_reach, solve_leg
 from ...motion.kinematics import Rig
 from ...motion.rotations import euler_quats
-from .params import EASE_OFFSET_M, SINK_M, CleanupParams
+from .params import PACE_MPS, SINK_M, CleanupParams
 from .plan import FootPlan, ease_targets, in_scope, plan_contacts
 
 
@@ -153,6 +153,8 @@ def _clean(
         floor,
         report,
     )
+    for foot in feet:
+        _lift_heel(rig, foot)
     lower = _lowering(_root_need(rig, feet, n), p.max_lower / meters_per_unit, ease)
     root, results, _dip = _solve_legs(
         rig,
@@ -160,10 +162,10 @@ def _clean(
         root_translation,
         feet,
         lower,
-        ease,
+        p.swing(fps),
+        PACE_MPS / fps / meters_per_unit,
         p.knee_sigma,
         SINK_M / meters_per_unit,
-        meters_per_unit,
         n,
     )
     if lower.any():
@@ -186,6 +188,7 @@ class _Leg:
     plan: FootPlan
     pose: dict[str, np.ndarray]
     m: dict[int, np.ndarray]
+    quiet: np.ndarray  # (N,) contacts left unpinned (out of scope)
 
 
 def _plan_legs(
@@ -208,8 +211,48 @@ def _plan_legs(
         m = leg_matrices(rig, leg, cols)
         pose = chain_pose(rig, leg, root_translation, m)
         plan = plan_contacts(pose["p_ankle"], pose["p_ball"], heel, toe, ease, radius, floor)
-        out.append(_Leg(leg, plan, pose, m))
+        quiet = (contacts[:, f, 0] | contacts[:, f, 1]) & ~(heel | toe)
+        out.append(_Leg(leg, plan, pose, m, quiet))
     return out
+
+
+def _reach(rig: Rig, foot: _Leg, k: np.ndarray) -> np.ndarray:
+    """(K,) how far the hip may reach the ankle at frames k before the knee eases: 12° short of
+    straight, or as straight as the synthesised frame already is (``ik.solve_leg``)."""
+    leg, pose, m = foot.leg, foot.pose, foot.m
+    reach = leg_reach(rig, leg, m[leg.tibia][k], r_rel=pose["r_tibia"][k])
+    return np.maximum(reach, np.linalg.norm(pose["p_ankle"][k] - pose["p_hip"][k], axis=1))
+
+
+def _lift_heel(rig: Rig, foot: _Leg) -> None:
+    """Where a pinned toe's ankle target is out of reach, raise the heel about the ball just
+    enough (in place, ``plan.ankle``): the ankle moves along the circle of the foot's length
+    about the pinned ball to the nearest point in reach, as a stance ends with the heel rising.
+    The ball stays pinned and the body stays at its height; a ball beyond reach itself is left
+    to the root lowering."""
+    plan, hip = foot.plan, foot.pose["p_hip"]
+    k = np.flatnonzero(plan.contact & plan.pinned[:, 1])
+    if k.size == 0:
+        return
+    b, a0 = plan.ball[k], plan.ankle[k]
+    reach = _reach(rig, foot, k)
+    far = np.linalg.norm(a0 - hip[k], axis=1) > reach
+    k, b, a0, reach, h = k[far], b[far], a0[far], reach[far], hip[k][far]
+    if k.size == 0:
+        return
+    foot_len = np.linalg.norm(a0 - b, axis=1)
+    to_hip = h - b
+    dist = np.linalg.norm(to_hip, axis=1)
+    u = to_hip / dist[:, None]
+    cos_a = (dist**2 + foot_len**2 - reach**2) / (2.0 * dist * foot_len)
+    ok = cos_a <= 1.0  # else even the ball is out of reach
+    cos_a = np.clip(cos_a, -1.0, 1.0)
+    v = a0 - b
+    e = v - np.sum(v * u, axis=1, keepdims=True) * u  # towards the wanted ankle, ⟂ u
+    e_n = np.linalg.norm(e, axis=1, keepdims=True)
+    e = e / np.where(e_n > 1e-12, e_n, 1.0)
+    a = b + foot_len[:, None] * (cos_a[:, None] * u + np.sqrt(1.0 - cos_a**2)[:, None] * e)
+    plan.ankle[k[ok]] = a[ok]
 
 
 def _root_need(rig: Rig, feet: list[_Leg], n: int) -> np.ndarray:
@@ -221,7 +264,7 @@ def _root_need(rig: Rig, feet: list[_Leg], n: int) -> np.ndarray:
         k = np.flatnonzero(plan.contact)
         if k.size:
             w = plan.ankle[k] - pose["p_hip"][k]
-            reach = leg_reach(rig, leg, m[leg.tibia][k], r_rel=pose["r_tibia"][k])
+            reach = _reach(rig, foot, k)
             flat = np.hypot(w[:, 0], w[:, 2])
             drop = -w[:, 1] - np.sqrt(np.maximum(reach**2 - flat**2, 0.0))
             # a pin out of reach even straight below the hip is let go (the foot gives): lowering
@@ -237,10 +280,10 @@ def _solve_legs(
     root_translation: np.ndarray,
     feet: list[_Leg],
     lower: np.ndarray,
-    ease: int,
+    swing: int,
+    pace: float,
     knee_sigma: float,
     sink: float,
-    meters_per_unit: float,
     n: int,
 ):
     """Both legs' final solves with the root lowered by ``lower``: the root, per leg None (left
@@ -265,7 +308,7 @@ def _solve_legs(
             rig, leg, limits, root, m, ends, plan.ankle, plan.ball, pose=pose, drop=lower
         )
         a2, b2, eased = ease_targets(
-            ankle, ball, plan, got["ankle"], got["ball"], ease, EASE_OFFSET_M / meters_per_unit
+            ankle, ball, plan, got["ankle"], got["ball"], swing, pace, foot.quiet
         )
         # the final solve over contact and ease frames (and where the root was lowered: a
         # free foot keeps its captured path), knee changes smoothed over time

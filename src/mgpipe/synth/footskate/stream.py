@@ -56,11 +56,14 @@ class StreamCleanup:
         self.kw = dict(meters_per_unit=meters_per_unit, floor=floor, params=self.params)
         ease = self.params.ease(fps)
         self.ease = ease
-        sigma = self.params.knee_sigma
-        # eases + lowering (running max ± ease, Gaussian σ ease/2 to 4σ) + knee smoothing (4σ)
-        # + label tidying (gaps, minimum duration, bridges) + the seams scope (± ease)
-        self.reach = 5 * ease + int(np.ceil(4 * sigma)) + int(round(0.1 * fps)) + 8
-        self.lowering_reach = 3 * ease + int(np.ceil(4 * sigma)) + 2
+        swing = self.params.swing(fps)
+        knee = int(np.ceil(4 * self.params.knee_sigma))
+        # a gap's ease (up to 2·swing frames, to know where the gap ends) + lowering (running max
+        # ± ease, Gaussian σ ease/2 to 4σ) + knee smoothing (4σ) + label tidying (gaps, minimum
+        # duration, bridges) + the seams scope (± ease)
+        self.reach = 2 * swing + 1 + 3 * ease + knee + int(round(0.1 * fps)) + ease + 8
+        # how far before a contact's first frame its pins reach: a gap's ease-in, the lowering
+        self.lowering_reach = 2 * swing + 3 * ease + knee + 2
         self.base = 0  # output frame held at buffer row 0
         self.emitted = 0
         self.parts: list[tuple[np.ndarray, ...]] = []  # root, the leg joints' rotations, …
