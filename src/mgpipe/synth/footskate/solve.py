@@ -228,8 +228,7 @@ def _lift_heel(rig: Rig, foot: _Leg) -> None:
     """Where a pinned toe's ankle target is out of reach, raise the heel about the ball just
     enough (in place, ``plan.ankle``): the ankle moves along the circle of the foot's length
     about the pinned ball to the nearest point in reach, as a stance ends with the heel rising.
-    The ball stays pinned and the body stays at its height; a ball beyond reach itself is left
-    to the root lowering."""
+    The ball stays pinned and the body stays at its height."""
     plan, hip = foot.plan, foot.pose["p_hip"]
     k = np.flatnonzero(plan.contact & plan.pinned[:, 1])
     if k.size == 0:
@@ -244,15 +243,15 @@ def _lift_heel(rig: Rig, foot: _Leg) -> None:
     to_hip = h - b
     dist = np.linalg.norm(to_hip, axis=1)
     u = to_hip / dist[:, None]
-    cos_a = (dist**2 + foot_len**2 - reach**2) / (2.0 * dist * foot_len)
-    ok = cos_a <= 1.0  # else even the ball is out of reach
-    cos_a = np.clip(cos_a, -1.0, 1.0)
+    # a ball beyond reach itself: the foot points at the hip (the nearest it gets), so the
+    # target moves on continuously and the lowering takes the rest
+    cos_a = np.clip((dist**2 + foot_len**2 - reach**2) / (2.0 * dist * foot_len), -1.0, 1.0)
     v = a0 - b
     e = v - np.sum(v * u, axis=1, keepdims=True) * u  # towards the wanted ankle, ⟂ u
     e_n = np.linalg.norm(e, axis=1, keepdims=True)
     e = e / np.where(e_n > 1e-12, e_n, 1.0)
     a = b + foot_len[:, None] * (cos_a[:, None] * u + np.sqrt(1.0 - cos_a**2)[:, None] * e)
-    plan.ankle[k[ok]] = a[ok]
+    plan.ankle[k] = a
 
 
 def _root_need(rig: Rig, feet: list[_Leg], n: int) -> np.ndarray:
