@@ -2,6 +2,7 @@
 
 Run: nice -n 10 python benchmarks/quality_table.py [--datasets walk,walker_fwd3,…]
      [--seeds 0-4] [--frames 7200] [--mirror] [--cleanup off,all] [--work /tmp/quality_table]
+     [--transition blend|inertialize|foot_blend]
 
 Per dataset the stages run in-process with the defaults (convert, segment L=30 Nb=10,
 joint-angle distances, graph with the automatic threshold; cached in ``--work``), then per seed a
@@ -42,6 +43,7 @@ from mgpipe.graph.distances_file import open_distances
 from mgpipe.graph.graph_file import write_graph
 from mgpipe.graph.segments import Segments, read_segments, write_segments
 from mgpipe.io.store import convert
+from mgpipe.motion.blend import DEFAULT_TRANSITION, TRANSITIONS
 from mgpipe.motion.kinematics import forward_kinematics
 from mgpipe.synth.footskate import cleanup_params
 from mgpipe.synth.synthesis import assemble, clean_synthesis, plan_walk
@@ -180,6 +182,9 @@ def main() -> int:
     ap.add_argument("--cleanup", default="off,all", help="footskate cleanup scopes (off, all)")
     ap.add_argument("--mirror", action="store_true", help="segments with segment.mirror")
     ap.add_argument("--work", default="/tmp/quality_table", help="cache of the built stages")
+    ap.add_argument(
+        "--transition", default=DEFAULT_TRANSITION, help=f"any of {', '.join(TRANSITIONS)}"
+    )
     args = ap.parse_args()
     seeds = parse_seeds(args.seeds)
     work = Path(args.work)
@@ -210,7 +215,7 @@ def main() -> int:
         rows: dict[str, list[dict]] = {c: [] for c in args.cleanup.split(",")}
         for seed in seeds:
             walk = plan_walk(graph, seg, args.frames, seed)
-            base = assemble(seg, walk)
+            base = assemble(seg, walk, transition=args.transition)
             for c in rows:
                 t0 = time.perf_counter()
                 synth = base if c == "off" else clean_synthesis(seg, base, cleanup_params(c))

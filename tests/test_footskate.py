@@ -238,11 +238,39 @@ def test_pins_are_centred_on_the_dragged_foot_and_eased_in():
     off = plan.ankle[30:70] - ankle[30:70]
     assert abs(off[:, 0].mean()) < 1e-12 and np.abs(off[:, 1:]).max() < 1e-12  # ground plane
     assert np.allclose(plan.ball[30:70] - plan.ankle[30:70], [0.15, -0.05, 0.0])  # rigid foot
-    a2, b2, mask = ease_targets(ankle, ball, plan, plan.ankle[[69]], plan.ball[[69]], ease)
+    # the gap before the contact (30 frames) is longer than twice the longest ease (6): eased
+    # over its last 6 frames only, paced by 0.01 units per frame (the foot stands still there)
+    a2, b2, mask = ease_targets(
+        ankle, ball, plan, plan.ankle[[69]], plan.ball[[69]], ease, pace=0.01
+    )
     assert mask[30 - ease : 30].all() and not mask[: 30 - 3 * ease].any()
     path = np.concatenate([a2[:30], plan.ankle[30:31]])
     assert np.allclose(path[: 30 - 3 * ease], ankle[: 30 - 3 * ease])  # untouched before
     assert np.abs(np.diff(path[:, 0])).max() < 0.5 * abs(off[0, 0])  # no jump onto the pin
+
+
+def test_swing_ease_moves_with_the_foot_not_the_clock():
+    """Between two contacts the offset changes by the foot's travel: where the foot stands still
+    (low, about to land or just lifted) it barely changes, so the ease does not drag a slow foot
+    near the floor; it changes while the foot swings."""
+    n = 60
+    t = np.arange(n, dtype=float)
+    # contact 0–9, still 10–19, swings 20–39 at 2 cm/frame, still 40–49, contact 50–59
+    x = 0.02 * np.clip(t - 19, 0, 20)
+    ankle = np.stack([x, 0.1 + 0.0 * t, 0.0 * t], axis=1)
+    ball = ankle + [0.15, -0.05, 0.0]
+    heel = np.zeros(n, bool)
+    heel[:10] = heel[50:] = True
+    plan = plan_contacts(ankle, ball, heel, heel.copy(), 3, centre=False)
+    plan.ankle[50:] += [0.05, 0.0, 0.0]  # the second contact wants the foot 5 cm further on
+    plan.ball[50:] += [0.05, 0.0, 0.0]
+    end_a, end_b = plan.ankle[[9, 59]], plan.ball[[9, 59]]
+    a2, _b2, mask = ease_targets(ankle, ball, plan, end_a, end_b, longest=30, pace=1e-4)
+    off = a2[:, 0] - ankle[:, 0]
+    assert np.abs(off[10:19]).max() < 0.05 * 0.05  # still after lifting: almost no change
+    assert np.abs(off[41:50] - 0.05).max() < 0.05 * 0.05  # still before landing: already there
+    assert np.all(np.diff(off[10:50]) >= -1e-12)  # monotone, no overshoot
+    assert mask[20:40].all()
 
 
 def test_scope_keeps_only_contacts_near_a_blend():

@@ -259,7 +259,7 @@ def _root_need(rig: Rig, feet: list[_Leg], n: int) -> np.ndarray:
     (shared by both legs: the larger)."""
     need = np.zeros(n)
     for foot in feet:
-        leg, plan, pose, m = foot.leg, foot.plan, foot.pose, foot.m
+        plan, pose = foot.plan, foot.pose
         k = np.flatnonzero(plan.contact)
         if k.size:
             w = plan.ankle[k] - pose["p_hip"][k]
