@@ -13,7 +13,6 @@ from mgpipe.motion.blend import (
     blend,
     blend_weights,
     decay_quintic,
-    foot_shift,
     inertialize,
     root_global,
 )
@@ -209,18 +208,3 @@ def test_inertialize_switches_at_the_first_frame_and_lands_on_the_incoming_motio
     ]
     assert all(a >= b - 1e-12 for a, b in zip(angle, angle[1:]))
     assert angle[0] == pytest.approx(off.magnitude().max())
-
-
-def test_foot_shift_puts_the_planted_points_together():
-    """The shift is the mean ground-plane offset over the (frame, point)s planted on both sides:
-    height and the points planted on one side only do not count; none planted → None."""
-    rng = np.random.default_rng(3)
-    a = rng.normal(size=(10, 4, 3))
-    b = a - [0.3, 5.0, -0.2]  # the planted points 0.3 / −0.2 away in x / z, far in height
-    b[:, 2:] += rng.normal(size=(10, 2, 3))  # the other points anywhere
-    a_pl = np.zeros((10, 4), bool)
-    b_pl = np.zeros((10, 4), bool)
-    a_pl[:6, :2] = b_pl[3:, :2] = True  # planted on both sides at frames 3–5 only
-    a_pl[:, 2] = True  # planted on one side only
-    assert np.allclose(foot_shift(a, a_pl, b, b_pl), [0.3, -0.2])
-    assert foot_shift(a, a_pl, b, np.zeros((10, 4), bool)) is None

@@ -164,34 +164,6 @@ def inertialize(
     return t, q
 
 
-def foot_blend(
-    a_translation: np.ndarray,
-    a_local: np.ndarray,
-    b_translation: np.ndarray,
-    b_local: np.ndarray,
-    weights: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The report's blend, with the incoming segment aligned on a foot planted across the window.
-
-    The mixing is ``blend``'s; what differs is where the incoming segment is put: assembly
-    (``FOOT_ALIGNED``) shifts it in the ground plane so that the points planted on both sides of
-    the window coincide (``foot_shift``) instead of the roots, and the blend carries the root
-    across the difference instead of dragging the planted foot."""
-    return blend(a_translation, a_local, b_translation, b_local, weights)
-
-
-def foot_shift(
-    a_points: np.ndarray, a_planted: np.ndarray, b_points: np.ndarray, b_planted: np.ndarray
-) -> np.ndarray | None:
-    """(2,) the ground-plane shift (x, z) that puts the incoming window's planted points onto the
-    outgoing one's: the mean of ``a − b`` over the (frame, point)s planted on both sides;
-    None where no point is (the roots are aligned instead). Points (Nb, P, 3), planted (Nb, P)."""
-    both = a_planted & b_planted
-    if not both.any():
-        return None
-    return (a_points - b_points)[both][:, [0, 2]].mean(axis=0)
-
-
 #: A transition method: the aligned outgoing window (``a_translation`` (Nb,3), ``a_local``
 #: (Nb,J,4)), the incoming one (``b_*``) and the report's weights (``blend_weights(Nb)``) →
 #: the window as output (translation, local rotations).
@@ -205,8 +177,5 @@ Transition = Callable[
 TRANSITIONS: dict[str, Transition] = {
     "blend": blend,
     "inertialize": inertialize,
-    "foot_blend": foot_blend,
 }
 DEFAULT_TRANSITION = "blend"  # the report's
-#: The methods whose incoming segment assembly aligns on the planted foot (``foot_shift``).
-FOOT_ALIGNED = frozenset({"foot_blend"})

@@ -19,17 +19,14 @@ from ..core.errors import InputError
 from ..graph.segments import Segments
 from ..motion.blend import (
     DEFAULT_TRANSITION,
-    FOOT_ALIGNED,
     TRANSITIONS,
     GroundTransform,
     Transition,
     align,
     blend,
     blend_weights,
-    foot_shift,
 )
-from ..motion.contacts import contact_points
-from ..motion.kinematics import Rig, forward_kinematics
+from ..motion.kinematics import Rig
 from ..motion.rotations import Unwrap, quats_to_angles
 from .walk import IDENTITY, Steps, Walk, linked
 
@@ -125,42 +122,15 @@ def transition_method(transition: str, hard_cut: bool, nb: int) -> tuple[Transit
     return TRANSITIONS[transition], blend_weights(nb)
 
 
-@dataclass
-class _FootAlign:
-    """What a foot-aligned seam needs (``blend.FOOT_ALIGNED``): the rig, its contact points
-    (``contacts.contact_points``, flattened) and the sources' contact labels (T, 2, 2)."""
-
-    rig: Rig
-    points: np.ndarray
-    labels: np.ndarray
-
-    def shift(self, a_t, a_q, a_lab, b_t, b_q, b_lab) -> np.ndarray | None:
-        """(x, z) that puts window b's planted points onto window a's (None: align the roots)."""
-        pa = forward_kinematics(self.rig, a_t, a_q, rotations=False)[0][:, self.points]
-        pb = forward_kinematics(self.rig, b_t, b_q, rotations=False)[0][:, self.points]
-        nb = a_t.shape[0]
-        return foot_shift(pa, a_lab.reshape(nb, -1), pb, b_lab.reshape(nb, -1))
-
-
-def _foot_align(segments: Segments, rig: Rig, transition: str, hard_cut: bool):
-    """A ``_FootAlign`` when ``transition`` aligns on the foot and the segments have feet."""
-    if hard_cut or transition not in FOOT_ALIGNED or segments.contacts is None:
-        return None
-    idx = contact_points(rig.names, rig.parents)
-    return None if idx is None else _FootAlign(rig, idx.reshape(-1), segments.contacts)
-
-
 class _Buffer:
     """Output frames ``[base, base + filled)`` not handed out yet: each run is written at its
-    output frame, its first Nb frames mixed with the frames already there (the seam); with a
-    foot-aligned transition also the source contact labels of each frame (``c``)."""
+    output frame, its first Nb frames mixed with the frames already there (the seam)."""
 
     def __init__(self, chunk: int, nb: int, n_joints: int, n_frames: int, rot_dofs: list[str]):
         cap = chunk + 2 * nb + 1
         self.t = np.empty((cap, 3))
         self.q = np.empty((cap, n_joints, 4))
         self.b = np.zeros(cap, dtype=bool)
-        self.c = np.zeros((cap, 2, 2), dtype=bool)
         self.base = 0  # output frame held at row 0
         self.filled = 0
         self.nb, self.n_frames, self.rot_dofs = nb, n_frames, rot_dofs
@@ -179,7 +149,6 @@ class _Buffer:
         self.t[:rest] = self.t[upto - self.base : self.filled]
         self.q[:rest] = self.q[upto - self.base : self.filled]
         self.b[:rest] = self.b[upto - self.base : self.filled]
-        self.c[:rest] = self.c[upto - self.base : self.filled]
         self.b[rest:] = False
         self.base, self.filled = upto, rest
         return Frames(start=stop - k, root_translation=t, local_rotations=q, blended=bl)
@@ -192,7 +161,6 @@ class _Buffer:
             self.t = np.concatenate([self.t, np.empty((size - self.t.shape[0], 3))])
             self.q = np.concatenate([self.q, np.empty((size - self.q.shape[0], j, 4))])
             self.b = np.concatenate([self.b, np.zeros(size - self.b.shape[0], dtype=bool)])
-            self.c = np.concatenate([self.c, np.zeros((size - self.c.shape[0], 2, 2), bool)])
 
     def put_run(
         self,
@@ -203,12 +171,10 @@ class _Buffer:
         c_root: np.ndarray,
         mix: Transition,
         w: np.ndarray,
-        feet: tuple[_FootAlign, np.ndarray] | None = None,
     ) -> None:
         """Source frames (``src_t`` (n,3), ``src_q`` (n,J,4)) at output frame ``o``: the first run
         under ``place``; a later one aligned to the motion at its first frame and mixed in over
-        the Nb frames it overlaps (``place`` None). ``feet``: a foot-aligned seam's helper and
-        the run's source labels (n, 2, 2)."""
+        the Nb frames it overlaps (``place`` None)."""
         n, nb = src_t.shape[0], self.nb
         self.reserve(o + n - self.base)
         i = o - self.base  # run start in the buffer
@@ -216,13 +182,9 @@ class _Buffer:
             # θ_d, T_d0: the current motion at the first blended frame, as already output.
             place = align(src_t[0], src_q[0, 0], self.t[i], self.q[i, 0], c_root)
             prev_t, prev_q = self.t[i : i + nb].copy(), self.q[i : i + nb].copy()
-            if feet is not None:
-                place = self._on_foot(place, feet, src_t[:nb], src_q[:nb], i, c_root)
             seam = True
         else:
             seam = False
-        if feet is not None:
-            self.c[i : i + n] = feet[1]
         t, q_root = place.apply(src_t, src_q[:, 0], c_root)
         self.t[i : i + n] = t
         self.q[i : i + n] = src_q
@@ -234,21 +196,6 @@ class _Buffer:
             )
         self.b[i : i + nb] = seam
         self.filled = max(self.filled, i + n)
-
-    def _on_foot(self, place, feet, src_t, src_q, i, c_root) -> GroundTransform:
-        """``place`` moved in the ground plane so that the points planted on both sides of the
-        window coincide (``blend.foot_shift``); unchanged where none is."""
-        helper, lab = feet
-        nb = src_t.shape[0]
-        b_t, b_root = place.apply(src_t, src_q[:, 0], c_root)
-        b_q = src_q.copy()
-        b_q[:, 0] = b_root
-        a = (self.t[i : i + nb], self.q[i : i + nb], self.c[i : i + nb])
-        d = helper.shift(*a, b_t, b_q, lab[:nb])
-        if d is None:
-            return place
-        target = (place.target[0] + float(d[0]), place.target[1] + float(d[1]))
-        return GroundTransform(angle=place.angle, origin=place.origin, target=target)
 
 
 def assemble_chunks(
@@ -277,7 +224,6 @@ def assemble_chunks(
     c_root = rig.axes[0]
     nb = segments.blend
     mix, w = transition_method(transition, hard_cut, nb)
-    helper = _foot_align(segments, rig, transition, hard_cut)
     rt, lq = segments.root_translation, segments.local_rotations
     buf = _Buffer(chunk, nb, lq.shape[1], n_frames, rig.rot_dofs)
     for r, (a, b, o) in enumerate(runs(_seen(batches, on_steps), segments)):
@@ -287,8 +233,7 @@ def assemble_chunks(
             out = buf.emit(o)
             if out is not None:
                 yield out
-        feet = None if helper is None else (helper, helper.labels[a:b])
-        buf.put_run(rt[a:b], lq[a:b], o, start if r == 0 else None, c_root, mix, w, feet)
+        buf.put_run(rt[a:b], lq[a:b], o, start if r == 0 else None, c_root, mix, w)
     while buf.base < n_frames:
         out = buf.emit(min(buf.base + chunk, n_frames))
         if out is None:
