@@ -12,6 +12,7 @@ from mgpipe.cli.main import main
 from mgpipe.evaluate.metrics import FEET, evaluate, foot_contact, motion_metrics, path_metrics
 from mgpipe.io.amc import parse_amc, write_amc
 from mgpipe.io.asf import parse_asf
+from mgpipe.motion.contacts import DEFAULT_RULE
 
 FPS = 120.0
 NAMES = ["root", *FEET]
@@ -156,8 +157,12 @@ def test_real_walks_have_plausible_figures(walker_excerpts):
         assert 0.4 < r["contact_fraction"] < 0.75  # each foot down ~half
         assert 0.03 < r["skating"] < 0.3
         assert r["accel_p999"] < r["accel_max"]
-        # planted feet move, but far slower than the old rule's (swing frames included)
-        assert 0.0 < r["skating_planted"] < r["skating"]
+        # planted feet move, but slower than the labels' hold speed (the literature's 0.5 m/s,
+        # horizontal): 95 % of planted (point, frame)s under it, the mean well under. (Not below
+        # the old rule's figure any more: the labels now take in a stance's landing and lift,
+        # so on the walk excerpt the planted mean, 0.11 m/s, passes the old rule's 0.095.)
+        assert 0.0 < r["skating_planted"] < 0.5 * DEFAULT_RULE.speed_off
+        assert r["skating_planted_p95"] < DEFAULT_RULE.speed_off
     keys = {"root_step_max", "accel_max", "accel_p999", "skating", "skating_planted"}
     assert set(rep["ratios"]) == keys and set(rep["ratios_median"]) == keys
     # one source: its median is its max
