@@ -205,7 +205,9 @@ def test_the_horizon_is_as_given_or_by_the_graphs_connectivity(walk16):
     assert stats.horizon == 1.5
     with pytest.raises(InputError, match="commit"):
         FollowParams(horizon=0.5, commit=1.0).check()
-    FollowParams(commit=2.0).check()  # auto horizon: never shorter than the commit
+    FollowParams(commit=2.5).check()  # auto horizon: the commit fits the shortest
+    with pytest.raises(InputError, match="shortest automatic"):
+        FollowParams(commit=2.6).check()
 
 
 def test_without_the_search_a_walk_does_not_follow(walk16):

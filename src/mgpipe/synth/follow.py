@@ -38,6 +38,10 @@ from .turning import TurningTable
 from .walk import Walk, check_start
 from .walkgraph import WalkGraph
 
+HORIZON_DENSE_S = 2.5  # default horizon when the graph has ≥ DENSE_DEGREE successors per node
+HORIZON_SPARSE_S = 3.0  # … else: with few transitions a turn takes more steps to reach
+DENSE_DEGREE = 4.0
+
 
 @dataclass(frozen=True)
 class FollowParams:
@@ -62,10 +66,12 @@ class FollowParams:
                 continue
             if not (math.isfinite(v) and v > 0):
                 raise InputError.of_param(name, "expected seconds > 0", f"found {v:g}")
-        if self.horizon is not None and self.commit > self.horizon:
+        most = self.horizon if self.horizon is not None else HORIZON_DENSE_S
+        if self.commit > most:
             raise InputError.of_param(
                 "commit",
-                f"expected at most the horizon ({self.horizon:g} s)",
+                f"expected at most the horizon ({most:g} s"
+                + (")" if self.horizon is not None else ", the shortest automatic one)"),
                 f"found {self.commit:g}",
             )
         for name in ("behind_weight", "transition_cost"):
@@ -79,11 +85,6 @@ class FollowParams:
                 raise InputError.of_param(name, "expected ≥ 1", f"found {getattr(self, name)}")
 
 
-HORIZON_DENSE_S = 2.5  # default horizon when the graph has ≥ DENSE_DEGREE successors per node
-HORIZON_SPARSE_S = 3.0  # … else: with few transitions a turn takes more steps to reach
-DENSE_DEGREE = 4.0
-
-
 def auto_horizon(params: FollowParams, graph: WalkGraph) -> FollowParams:
     """``params`` with its horizon set: as given, else by the graph's mean successors per node
     (docs/follow.md: walk, 7.1 per node, 2.5 s; walker_fwd3, 2.1, 3 s)."""
@@ -91,7 +92,7 @@ def auto_horizon(params: FollowParams, graph: WalkGraph) -> FollowParams:
         return params
     deg = np.mean([graph.targets[int(i)].size for i in graph.nodes]) if graph.nodes.size else 0
     h = HORIZON_DENSE_S if deg >= DENSE_DEGREE else HORIZON_SPARSE_S
-    return dataclasses.replace(params, horizon=max(h, params.commit))
+    return dataclasses.replace(params, horizon=h)
 
 
 @dataclass
