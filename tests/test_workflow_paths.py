@@ -11,7 +11,7 @@ from conftest import REPO, WALK
 from test_workflow import cut_amc, planned, snakemake, write_config
 
 from mgpipe.core.errors import InputError
-from mgpipe.synth.follow import FollowParams
+from mgpipe.synth.follow import HORIZON_SPARSE_S, FollowParams
 from mgpipe.workflow.config import load_schema
 from mgpipe.workflow.paths import (
     COLUMNS,
@@ -45,8 +45,11 @@ def config(**over) -> dict:
 def test_schema_defaults_are_the_searchs() -> None:
     props = SCHEMA["properties"]["follow"]["properties"]
     d = FollowParams()
-    for key in ("horizon", "commit", "transition_cost", "tolerance"):
+    for key in ("commit", "transition_cost", "tolerance"):
         assert props[key]["default"] == getattr(d, key), key
+    # the library picks the horizon by the graph (auto); the workflow, for every dataset, asks
+    # the longer of the two it would pick (the one sparse graphs need)
+    assert d.horizon is None and props["horizon"]["default"] == HORIZON_SPARSE_S
 
 
 def test_path_spec_drops_frames_and_takes_a_study_size() -> None:
