@@ -93,9 +93,11 @@ def compute_distances(
     *,
     rows: int | None = None,
     progress: bool | None = False,
+    root_motion: Mapping[str, float] | None = None,
 ) -> DistanceResult:
-    """All N×N distances in memory (fine up to a few thousand segments)."""
-    plan = DistancePlan(seg, metric, weights or {})
+    """All N×N distances in memory (fine up to a few thousand segments); ``root_motion``
+    overrides the metric's root-motion weights (``metrics.root_motion``)."""
+    plan = DistancePlan(seg, metric, weights or {}, root_motion)
     dist = np.empty((plan.n, plan.n))
     raw = np.empty((plan.n, plan.n)) if plan.raw_units is not None else None
     for a, b, d, r in iter_blocks(plan, rows, progress):
@@ -115,6 +117,7 @@ def write_distances(
     progress: bool | None = None,
     shard: tuple[int, int] | None = None,
     threads: int | None = None,
+    root_motion: Mapping[str, float] | None = None,
 ) -> dict:
     """Stream the matrices into ``path`` block by block (memory independent of N²), computing
     blocks on ``threads`` threads (default: ``mgpipe.graph.blocks.default_threads``).
@@ -122,7 +125,7 @@ def write_distances(
     ``shard=(k, S)`` writes only the k-th of S runs of row blocks (rows ``@row_start`` …
     ``@row_stop``−1); ``mgpipe merge-distances`` joins the S shards into the single run's file."""
     weights = dict(weights or {})
-    plan = DistancePlan(seg, metric, weights)
+    plan = DistancePlan(seg, metric, weights, root_motion)
     n = plan.n
     spans = dense_spans(plan, rows, shard)
     lo, hi = (spans[0][0], spans[-1][1]) if spans else (0, 0)

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..core.errors import InputError
 from ..io.h5 import FORMAT_VERSION, H5Input, open_h5
+from .metrics.root_motion import describe as describe_root
 from .sparse_layout import read_sparse
 
 if TYPE_CHECKING:
@@ -79,6 +80,8 @@ def write_header(
     a_["shard"], a_["shards"] = shard or (1, 1)
     a_["segments_fingerprint"] = seg.fingerprint
     a_["weights"] = ",".join(f"{k}={v:g}" for k, v in sorted(weights.items()))
+    a_["root_motion"] = describe_root(plan.kernel.root_weights)
+    a_["root_motion_units"] = plan.kernel.root_units
 
 
 @dataclass

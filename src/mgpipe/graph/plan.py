@@ -40,7 +40,13 @@ class DistancePlan:
     the ways to ask for distances: ``cross(rows, cols)`` (any rows against any start windows),
     ``block(a, b)`` for rows [a, b), ``pairs`` for explicit pairs."""
 
-    def __init__(self, seg: Segments, metric: str, weights: Mapping[str, float]) -> None:
+    def __init__(
+        self,
+        seg: Segments,
+        metric: str,
+        weights: Mapping[str, float],
+        root_motion: Mapping[str, float] | None = None,
+    ) -> None:
         cls = metric_class(metric)
         if seg.n == 0:
             raise InputError(seg.path, None, "expected at least one segment", "found none")
@@ -49,7 +55,7 @@ class DistancePlan:
         self.n = seg.n
         self.nb = seg.blend
         last, first = window_rows(seg)
-        self.kernel: Metric = cls(seg, weights, last, first)
+        self.kernel: Metric = cls(seg, weights, last, first, root_motion)
         self.units = cls.units
 
     @property

@@ -30,7 +30,7 @@ from ..io.h5 import (
 from ..io.store import read_amc_layout, read_clip, write_amc_layout
 from ..motion.contacts import DEFAULT_RULE, clip_contacts
 from ..motion.kinematics import Rig
-from ..motion.mirror import MIRROR_SUFFIX, mirror_clip, mirror_plan
+from ..motion.mirror import MIRROR_SUFFIX, mirror_clip, mirror_plan, posture_offsets
 
 SEGMENTS_FORMAT = "mgpipe-segments"
 
@@ -233,13 +233,15 @@ def write_segments(
 def _with_mirrors(
     clips: list[Clip], cuts: list[list[tuple[int, int]]]
 ) -> tuple[list[Clip], list[list[tuple[int, int]]], list[bool]]:
-    """The clips, then each one's mirror cut the same way; which of them are mirrors."""
+    """The clips, then each one's mirror cut the same way, mirrored about the actor's mean posture
+    over all the clips (``mirror.posture_offsets``); which of them are mirrors."""
     rig = Rig.from_skeleton(clips[0].skeleton)
     try:
         plan = mirror_plan(rig)
     except InputError as err:
         raise InputError(clips[0].path, None, err.expected, err.found) from None
-    mirrors = [mirror_clip(c, plan, rig) for c in clips]
+    offsets = posture_offsets(plan, rig, np.concatenate([c.local_rotations for c in clips]))
+    mirrors = [mirror_clip(c, plan, rig, offsets) for c in clips]
     return clips + mirrors, cuts + cuts, [False] * len(clips) + [True] * len(clips)
 
 

@@ -250,6 +250,7 @@ def write_sparse(
     shard: tuple[int, int] | None = None,
     progress: bool | None = None,
     threads: int | None = None,
+    root_motion: Mapping[str, float] | None = None,
 ) -> dict[str, Any]:
     """The sparse stage: radius ``max(keep_quantile of the sample, keep_radius)``; writes every
     entry ≤ radius atomically (CSR; a shard ``(k, S)``: the k-th of S runs of row groups, as
@@ -257,7 +258,7 @@ def write_sparse(
     weights = dict(weights or {})
     _check_params(keep_quantile, keep_radius, pivots)
     t0 = time.perf_counter()
-    plan = DistancePlan(seg, metric, weights)
+    plan = DistancePlan(seg, metric, weights, root_motion)
     times: dict[str, float] = {}
     srows = sample_rows(plan.n)
     sample = compute_sample(plan, srows, threads)

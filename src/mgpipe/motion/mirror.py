@@ -16,6 +16,14 @@ exact. Mirroring plays the reflected angles on the same skeleton; where its left
 differ in length or direction (every CMU subject: hips, feet and clavicles by 1–8°) the mirrored
 joint positions differ from the reflection by that much (``mirror_residual``); on the reflected
 skeleton (``mirrored_rig``) they match it exactly.
+
+Actors are not symmetric either: CMU 16 holds its hands 38° and its lower neck 20° off the mirror
+of their partners on average (benchmarks/mirror_gap.py), so an exact mirror sits ~10° per bone
+from every captured pose and no transition joins the two halves. ``posture_offsets`` keeps the
+actor's own mean posture instead: bone k gets ``c_k · mirror(q_j)`` with
+``c_k = q̄_k · m̄_k⁻¹`` (q̄_k the mean of k's captured rotations, m̄_k that of the mirrored ones
+that land on k), so the motion is mirrored about the actor's posture, not about the skeleton's
+plane (docs/formats.md, "Mirrored clips").
 """
 
 from __future__ import annotations
@@ -134,13 +142,18 @@ def mirror_plan(rig: Rig) -> MirrorPlan:
 
 
 def mirror_pose(
-    plan: MirrorPlan, rig: Rig, root_translation: np.ndarray, local: np.ndarray
+    plan: MirrorPlan,
+    rig: Rig,
+    root_translation: np.ndarray,
+    local: np.ndarray,
+    offsets: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mirrored (root translation (F,3), local rotations (F,J,4) xyzw, projection loss (J,) deg).
 
-    Joint ``partner[j]`` of the result holds ``A_j·M_j·A_jᵀ``; for 1- and 2-dof joints it is then
+    Joint ``partner[j]`` of the result holds ``A_j·M_j·A_jᵀ`` (with ``offsets``, (J, 4) from
+    ``posture_offsets``: ``c_k·A_j·M_j·A_jᵀ``, k the partner); for 1- and 2-dof joints it is then
     projected onto the partner's dofs (what its AMC channels can hold). The loss is the largest
-    angle that projection removed per joint (0 for exact plans).
+    angle that projection removed per joint (0 for exact plans without offsets).
     """
     f, nj = local.shape[:2]
     t = np.asarray(root_translation, dtype=float) @ plan.reflection.T
@@ -151,15 +164,37 @@ def mirror_pose(
         k = int(plan.partner[j])
         a = plan.conjugators[j]
         q = Rotation.from_matrix(a @ m[:, j] @ a.T).as_quat()
-        seq = rig.rot_dofs[k]
-        if 0 < len(seq) < 3 and f:
-            snapped = Rotation.from_euler(seq, quats_to_angles(q, seq, degrees=False))
-            loss[k] = float(np.degrees((snapped.inv() * Rotation.from_quat(q)).magnitude()).max())
-            q = snapped.as_quat()
-        elif not seq:
-            q = np.tile([0.0, 0.0, 0.0, 1.0], (f, 1))
-        out[:, k] = q
+        if offsets is not None and k > 0:
+            q = (Rotation.from_quat(offsets[k]) * Rotation.from_quat(q)).as_quat()
+        out[:, k], loss[k] = _on_dofs(q, rig.rot_dofs[k])
     return t, out, loss
+
+
+def _on_dofs(q: np.ndarray, seq: str) -> tuple[np.ndarray, float]:
+    """Rotations (F, 4) projected onto a bone's dofs (what its AMC channels can hold) and the
+    largest angle removed, degrees."""
+    f = q.shape[0]
+    if 0 < len(seq) < 3 and f:
+        snapped = Rotation.from_euler(seq, quats_to_angles(q, seq, degrees=False))
+        loss = float(np.degrees((snapped.inv() * Rotation.from_quat(q)).magnitude()).max())
+        return snapped.as_quat(), loss
+    if not seq:
+        return np.tile([0.0, 0.0, 0.0, 1.0], (f, 1)), 0.0
+    return q, 0.0
+
+
+def posture_offsets(plan: MirrorPlan, rig: Rig, local: np.ndarray) -> np.ndarray:
+    """(J, 4) ``c_k = q̄_k · m̄_k⁻¹`` per bone with dofs (identity for the root and bones without):
+    q̄_k the mean of bone k's rotations over the captured frames ``local`` (F, J, 4), m̄_k the mean
+    of the mirrored rotations landing on k. ``mirror_pose(…, offsets=c)`` then keeps the actor's
+    mean posture (mean rotations: scipy's chordal mean, deterministic)."""
+    _, mirrored, _ = mirror_pose(plan, rig, np.zeros((local.shape[0], 3)), local)
+    out = np.tile([0.0, 0.0, 0.0, 1.0], (rig.n_joints, 1))
+    for k in range(1, rig.n_joints):
+        if rig.rot_dofs[k] and local.shape[0]:
+            own = Rotation.from_quat(local[:, k]).mean()
+            out[k] = (own * Rotation.from_quat(mirrored[:, k]).mean().inv()).as_quat()
+    return out
 
 
 def mirrored_rig(rig: Rig, plan: MirrorPlan) -> Rig:
@@ -181,12 +216,18 @@ def mirror_residual(
     return np.linalg.norm(mirrored_positions - target, axis=-1)
 
 
-def mirror_clip(clip: Clip, plan: MirrorPlan | None = None, rig: Rig | None = None) -> Clip:
+def mirror_clip(
+    clip: Clip,
+    plan: MirrorPlan | None = None,
+    rig: Rig | None = None,
+    offsets: np.ndarray | None = None,
+) -> Clip:
     """The clip's mirror on the same skeleton: named ``<name>~mirror``, channels in the source's
-    layout and angle unit, positions by FK."""
+    layout and angle unit, positions by FK; ``offsets`` (``posture_offsets``) keep the actor's
+    mean posture."""
     rig = rig or Rig.from_skeleton(clip.skeleton)
     plan = plan or mirror_plan(rig)
-    t, q, _ = mirror_pose(plan, rig, clip.root_translation, clip.local_rotations)
+    t, q, _ = mirror_pose(plan, rig, clip.root_translation, clip.local_rotations, offsets)
     positions, _ = forward_kinematics(rig, t, q, rotations=False)
     channels = pose_to_channels(rig, clip.motion, t, q)
     motion = dataclasses.replace(clip.motion, channels=channels)

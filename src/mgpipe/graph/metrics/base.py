@@ -29,9 +29,14 @@ class Metric:
     # A second matrix stored beside the normalised one in the dense layout (``raw`` =
     # distances · raw_scale), or None.
     raw_units: ClassVar[str | None] = None
+    # The root-motion groups' default weights (``root_motion.GROUPS``) and their units: what a
+    # group's feature difference costs in this metric (docs/design.md §1.2, "Root motion").
+    root_defaults: ClassVar[dict[str, float]] = {}
+    root_units: ClassVar[str] = ""
 
     n: int  # segments
     raw_scale: float = 1.0
+    root_weights: dict[str, float]  # every group's weight, as used (the file's @root_motion)
 
     def __init__(
         self,
@@ -39,8 +44,10 @@ class Metric:
         weights: Mapping[str, float],
         last: np.ndarray,
         first: np.ndarray,
+        root_motion: Mapping[str, float] | None = None,
     ) -> None:
-        """Features of the windows ``last`` (N, Nb) and ``first`` (N, Nb) (frame rows)."""
+        """Features of the windows ``last`` (N, Nb) and ``first`` (N, Nb) (frame rows);
+        ``root_motion``: group weights overriding ``root_defaults``."""
         raise NotImplementedError
 
     def cross(

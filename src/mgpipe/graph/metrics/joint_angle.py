@@ -6,8 +6,13 @@ heading and ground position never count: transitions are re-aligned anyway. Stor
 mean degrees per bone-with-dofs per frame (weighted: by the sum of weights) so a threshold means
 the same for any ``Nb`` or skeleton; ``raw`` keeps the report's plain (weighted) sum in degrees.
 
+The root's motion over the window (``root_motion``) adds ``Σ_g w_g·|Δf_g|``, w in degrees per
+m/s (per rad/s for the turn rate), to the normalised distance: a near-standing window no longer
+passes for a walking one.
+
 A weighted sum of SO(3) geodesic angles is an ℓ1 product of metrics, and so is each bone's share
-of it: the sparse search bounds the sum bone by bone (``pivot_shares``).
+of it and each root-motion group: the sparse search bounds the sum share by share
+(``pivot_shares``).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from scipy.spatial.transform import Rotation
 from ...core.errors import InputError
 from ...motion.rotations import root_facing, rot_y
 from .base import Index, Metric
+from .root_motion import RootMotion, resolve
 
 if TYPE_CHECKING:
     from ...motion.kinematics import Rig
@@ -79,6 +85,8 @@ class JointAngle(Metric):
     summary = "the report's, mean degrees per bone per frame"
     block_rows = _ROWS
     raw_units = "deg (sum over bones and frames)"
+    root_defaults = {"horizontal": 4.0, "vertical": 4.0, "turn": 2.0, "feet": 0.0}
+    root_units = "deg per bone per frame per m/s (turn: per rad/s)"
 
     def __init__(
         self,
@@ -86,8 +94,11 @@ class JointAngle(Metric):
         weights: Mapping[str, float],
         last: np.ndarray,
         first: np.ndarray,
+        root_motion: Mapping[str, float] | None = None,
     ) -> None:
         self.n = seg.n
+        self.root_weights = resolve(root_motion, self.root_defaults)
+        self.root = RootMotion(seg, last, first, self.root_weights)
         rig = seg.rig
         w = bone_weights(seg, rig, weights)
         joints = np.flatnonzero(w > 0)
@@ -132,7 +143,11 @@ class JointAngle(Metric):
                 at += tt
             raw[:, c0:c1] = at
         raw *= 360.0 / np.pi  # 2·arccos, in degrees
-        return raw * self.scale, raw
+        d = raw * self.scale
+        if self.root.active:
+            d += self.root.cross(rows, cols, left)
+            raw = d * self.raw_scale
+        return d, raw
 
     def pairs(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
         """The same terms as ``cross``, summed in the same order; the 4-term dot products are
@@ -143,7 +158,8 @@ class JointAngle(Metric):
         np.arccos(dot, out=dot)
         if not self.unweighted:
             dot *= self.k_weight[:, None]
-        return dot.sum(axis=0) * (360.0 / np.pi) * self.scale
+        d = dot.sum(axis=0) * (360.0 / np.pi) * self.scale
+        return d + self.root.pairs(i, j) if self.root.active else d
 
     def bone_distances(self, pivot: int, left: str = "end") -> np.ndarray:
         """(N, B) each bone's share of d(window, start window of ``pivot``) — every share is
@@ -157,12 +173,20 @@ class JointAngle(Metric):
         np.add.at(out, self.k_group, ang)
         return out.T.copy()
 
-    def pivot_shares(self, pivots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(m, N, B) per-bone distances of end and of start windows to the pivots.
+    def shares(self, pivot: int, left: str = "end") -> np.ndarray:
+        """(N, B + G) the bones' shares and the root-motion groups' terms of d(window, start
+        window of ``pivot``)."""
+        bones = self.bone_distances(pivot, left)
+        if not self.root.active:
+            return bones
+        return np.concatenate([bones, self.root.shares(pivot, left)], axis=1)
 
-        d = Σ_b d_b and every d_b is a metric, so Σ_b max_k |d_b(end_i, p_k) − d_b(start_j, p_k)|
-        is a lower bound much tighter than the whole-window one (measured in
-        benchmarks/bench_sparse.py)."""
-        end = np.stack([self.bone_distances(int(p)) for p in pivots])
-        start = np.stack([self.bone_distances(int(p), left="start") for p in pivots])
+    def pivot_shares(self, pivots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(m, N, B + G) per-share distances of end and of start windows to the pivots.
+
+        d = Σ_s d_s over bones and root-motion groups, and every d_s is a metric, so
+        Σ_s max_k |d_s(end_i, p_k) − d_s(start_j, p_k)| is a lower bound much tighter than the
+        whole-window one (measured in benchmarks/bench_sparse.py)."""
+        end = np.stack([self.shares(int(p)) for p in pivots])
+        start = np.stack([self.shares(int(p), left="start") for p in pivots])
         return end, start

@@ -4,6 +4,11 @@ Global joint positions over the window, optimally aligned by a rotation about Y 
 ground-plane translation (Kovar's closed form), mean squared distance per joint per frame in
 metres² (so it does not depend on the ASF length unit). Its square root is the distance between
 windows modulo those motions, a metric: the sparse search bounds √d (``triangle``).
+
+The root's motion over the window (``root_motion``) adds ``Σ_g (w_g·|Δf_g|)²``, w in seconds (a
+velocity difference over w seconds is a displacement counted like a joint's; turn rate: metres ×
+seconds per radian). Its features are heading-free, so they join the heights, which the ground
+alignment leaves alone: √d stays a metric.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import numpy as np
 
 from ...core.errors import InputError
 from .base import Index, Metric
+from .root_motion import RootMotion, resolve
 
 if TYPE_CHECKING:
     from ..segments import Segments
@@ -62,6 +68,8 @@ class PointCloud(Metric):
     units = "m^2 per joint per frame"
     summary = "Kovar, mean squared m² per joint per frame"
     block_rows = _ROWS
+    root_defaults = {"horizontal": 0.1, "vertical": 0.1, "turn": 0.1, "feet": 0.0}
+    root_units = "s (turn: m·s per rad)"
 
     def __init__(
         self,
@@ -69,8 +77,11 @@ class PointCloud(Metric):
         weights: Mapping[str, float],
         last: np.ndarray,
         first: np.ndarray,
+        root_motion: Mapping[str, float] | None = None,
     ) -> None:
         self.n = seg.n
+        self.root_weights = resolve(root_motion, self.root_defaults)
+        root = RootMotion(seg, last, first, self.root_weights)
         nb = seg.blend
         w = joint_weights(seg, weights)
         pw = np.broadcast_to(w, (nb, w.size)).ravel()
@@ -80,6 +91,11 @@ class PointCloud(Metric):
         pr = (seg.positions[first] * mpu).reshape(self.n, -1, 3)
         (lx, lz, ly), self.left_const = _cloud(pl, pw)
         (rx, rz, ry), self.right_const = _cloud(pr, pw)
+        if root.active:  # d += |F_a − F_b|²: beside the heights, untouched by the alignment
+            fl, fr = root.stacked("end"), root.stacked("start")
+            ly, ry = np.concatenate([ly, fl], axis=1), np.concatenate([ry, fr], axis=1)
+            self.left_const = self.left_const + (fl * fl).sum(axis=1)
+            self.right_const = self.right_const + (fr * fr).sum(axis=1)
         # Right-hand features stored (N, ·) so a column tile is a contiguous row slice.
         self.left_xz = np.ascontiguousarray(np.concatenate([lx, lz], axis=1))
         self.left_y = ly
