@@ -23,6 +23,8 @@ from mgpipe.io.amc import parse_amc
 from mgpipe.io.asf import parse_asf
 from mgpipe.io.store import convert, write_clip
 
+POSE_ONLY = {"horizontal": 0, "vertical": 0, "turn": 0, "feet": 0}  # the root-motion term off
+
 # tiny.asf: root (6 dofs), hip (no dofs), thigh (rx ry rz), shin (rx rz) → 3 bones with dofs.
 TINY_COLS = [
     "root.tx",
@@ -196,7 +198,7 @@ def test_hand_computed_pointcloud(tmp_path):
 def test_pointcloud_matches_brute_force_alignment(tmp_path):
     """Closed form = explicit search over the rotation angle, on random windows."""
     seg = segments_of(tmp_path, [smooth_channels(120, 5)], length=20, blend=4)
-    d = compute_distances(seg, "pointcloud").distances
+    d = compute_distances(seg, "pointcloud", root_motion=POSE_ONLY).distances
     p = seg.positions * seg.meters_per_unit
     nb = seg.blend
     thetas = np.linspace(-np.pi, np.pi, 20001)
@@ -216,7 +218,7 @@ def test_pointcloud_matches_brute_force_alignment(tmp_path):
 
 def test_matches_naive_per_pair_loop(tmp_path):
     seg = segments_of(tmp_path, [smooth_channels(150, 3), smooth_channels(100, 4)], 20, 5)
-    res = compute_distances(seg, "joint_angle", rows=3)  # many small blocks
+    res = compute_distances(seg, "joint_angle", rows=3, root_motion=POSE_ONLY)  # small blocks
     q = seg.local_rotations
     nb = seg.blend
 

@@ -118,6 +118,21 @@ properties:
         type: object
         additionalProperties: {type: number, minimum: 0}
         default: {}
+      root_motion:
+        description: >
+          weights of the root's motion over the blend window (docs/design.md §1.2): horizontal and
+          vertical velocity (m/s), turn rate (rad/s), feet (toe-base ground velocities, m/s), in
+          the metric's units per feature unit (joint_angle: degrees per bone per frame per m/s or
+          per rad/s; pointcloud: seconds, turn m·s/rad); an unnamed group keeps the metric's
+          default (joint_angle 10, 10, 6, 0; pointcloud 0.17, 0.17, 0.1, 0); all 0: pose only
+        type: object
+        additionalProperties: false
+        properties:
+          horizontal: {type: number, minimum: 0}
+          vertical: {type: number, minimum: 0}
+          turn: {type: number, minimum: 0}
+          feet: {type: number, minimum: 0}
+        default: {}
       method:
         description: >
           dense N×N matrix, sparse (every pair under a radius, found with a k-d tree; the graph

@@ -76,6 +76,7 @@ STAGES: dict[str, tuple[Option, ...]] = {
     "distances": (
         Option("metric", "distance.metric"),
         Option("weights", "distance.weights", _weights),
+        Option("root_motion", "distance.root_motion", _weights),
         Option("method", "distance.method"),
         Option("keep_quantile", "distance.keep_quantile", float),
         Option("keep_radius", "distance.keep_radius", lambda r: None if r is None else float(r)),

@@ -13,6 +13,7 @@ from ...graph.distances_file import open_distances
 from ...graph.graph_file import json_path, write_graph
 from ...graph.merge import merge_distances
 from ...graph.metrics import DEFAULT_METRIC, METRICS, describe
+from ...graph.metrics.root_motion import parse_root_motion
 from ...graph.segments import read_segments
 from ...graph.sparse import AUTO_SPARSE_N, KEEP_QUANTILE, PIVOTS, choose_method, write_sparse
 from ...graph.sparse_layout import SparseDistances
@@ -54,6 +55,13 @@ def _register_distances(sub: argparse._SubParsersAction) -> None:
         help=describe(),
     )
     parser.add_argument("--weights", default=None, help="per-bone weights, e.g. lfemur=2,rfemur=2")
+    parser.add_argument(
+        "--root-motion",
+        default=None,
+        help="root-motion weights over the blend window, e.g. horizontal=10,vertical=10,turn=6,"
+        "feet=0 (joint_angle: degrees per m/s, turn per rad/s; pointcloud: seconds; unnamed "
+        "groups keep the metric's default; all 0: pose only)",
+    )
     parser.add_argument(
         "--method",
         choices=("auto", "dense", "sparse"),
@@ -181,6 +189,7 @@ def _distances(args: argparse.Namespace) -> int:
     method = choose_method(args.method, seg.n)
     t0 = time.perf_counter()
     weights = parse_weights(args.weights)
+    root_motion = parse_root_motion(args.root_motion)
     if method == "dense":
         info = write_distances(
             args.output,
@@ -190,6 +199,7 @@ def _distances(args: argparse.Namespace) -> int:
             progress=args.progress,
             shard=shard,
             threads=args.threads,
+            root_motion=root_motion,
         )
         extra = f"range {info['min']:.4g}–{info['max']:.4g}"
     else:
@@ -204,6 +214,7 @@ def _distances(args: argparse.Namespace) -> int:
             shard=shard,
             progress=args.progress,
             threads=args.threads,
+            root_motion=root_motion,
         )
         extra = (
             f"sparse: {info['nnz']} pairs ≤ radius {info['radius']:.4g}, "

@@ -85,7 +85,9 @@ class JointAngle(Metric):
     summary = "the report's, mean degrees per bone per frame"
     block_rows = _ROWS
     raw_units = "deg (sum over bones and frames)"
-    root_defaults = {"horizontal": 4.0, "vertical": 4.0, "turn": 2.0, "feet": 0.0}
+    # walk's p90 |Δv| over auto-threshold transitions (0.32 m/s) costs its median natural-successor
+    # distance (3.2); turn rate scaled by the same edges' p90 (0.54 rad/s): docs/design.md §1.2
+    root_defaults = {"horizontal": 10.0, "vertical": 10.0, "turn": 6.0, "feet": 0.0}
     root_units = "deg per bone per frame per m/s (turn: per rad/s)"
 
     def __init__(

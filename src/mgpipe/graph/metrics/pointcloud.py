@@ -68,7 +68,8 @@ class PointCloud(Metric):
     units = "m^2 per joint per frame"
     summary = "Kovar, mean squared m² per joint per frame"
     block_rows = _ROWS
-    root_defaults = {"horizontal": 0.1, "vertical": 0.1, "turn": 0.1, "feet": 0.0}
+    # (w·0.32 m/s)² = walk's median natural-successor distance (0.0028 m²), as joint_angle's
+    root_defaults = {"horizontal": 0.17, "vertical": 0.17, "turn": 0.1, "feet": 0.0}
     root_units = "s (turn: m·s per rad)"
 
     def __init__(
