@@ -15,7 +15,7 @@ from test_distance import segments_of, smooth_channels
 
 from mgpipe.cli.main import main
 from mgpipe.core.errors import InputError
-from mgpipe.graph.build import build_graph
+from mgpipe.graph.build import build_graph, format_summary
 from mgpipe.graph.distance import write_distances
 from mgpipe.graph.edges import candidate_edges
 from mgpipe.graph.segments import write_segments
@@ -204,7 +204,7 @@ def test_auto_threshold_reaches_coverage_when_possible(g):
     d, nxt, clip, _ = g
     if nxt.size < 2:
         return
-    t, info = auto_threshold(d, nxt)
+    t, info = auto_threshold(d, nxt, ceiling=0)  # coverage at any cost: no ceiling
     best = build_graph(d, natural_next=nxt, threshold=float(d.max()) + 1, prune=False)
     s, u = best.edges.src, best.edges.dst
     reach = (
@@ -225,6 +225,31 @@ def test_auto_threshold_reaches_coverage_when_possible(g):
     assert got >= min(0.9, reach) - 1e-12
     q = min(AUTO_QUANTILE, AUTO_DEGREE / max(nxt.size - 1, 1))  # the degree cap (inert here)
     assert t >= np.quantile(d[~np.eye(nxt.size, dtype=bool)], q) - 1e-12
+
+
+def test_auto_ceiling_caps_the_threshold_and_warns():
+    """Three clips whose natural successors cost ~1 and whose cross-clip pairs cost ≥ 5: covering
+    them needs a transition dearer than 90 % of the continuations, so auto stops at the ceiling,
+    keeps one clip and says why; an explicit threshold still joins them."""
+    rng = np.random.default_rng(3)
+    n, clip = 30, np.repeat([0, 1, 2], 10)
+    d = 5.0 + rng.uniform(0, 1, (n, n))
+    same = clip[:, None] == clip[None, :]
+    d[same] = rng.uniform(0.5, 1.5, int(same.sum()))
+    nxt = np.where(np.append(clip[1:] == clip[:-1], False), np.arange(n) + 1, -1)
+    nat = d[np.flatnonzero(nxt >= 0), nxt[nxt >= 0]]
+    t, info = auto_threshold(d, nxt)
+    t_q = np.quantile(d[~np.eye(n, dtype=bool)], AUTO_QUANTILE)
+    assert t == pytest.approx(max(t_q, np.quantile(nat, 0.9)), rel=1e-12)
+    assert info["ceiling_bound"] and not info["coverage_reached"]
+    r = build_graph(d, natural_next=nxt, seg_clip=clip, threshold="auto")
+    assert r.summary["scc_fraction"] < 0.9 and r.summary["ceiling_bound"]
+    assert any("ceiling" in w and "--threshold" in w for w in r.summary["warnings"])
+    assert "warning: the graph keeps" in format_summary(r.summary, r.removed)
+    free = build_graph(d, natural_next=nxt, seg_clip=clip, threshold="auto", auto_ceiling=0)
+    assert free.summary["scc_fraction"] == 1.0 and not free.summary["warnings"]
+    given = build_graph(d, natural_next=nxt, seg_clip=clip, threshold=float(d.max()) + 1)
+    assert given.summary["scc_fraction"] == 1.0 and "ceiling_bound" not in given.summary
 
 
 def test_auto_degree_caps_the_transitions_per_segment():

@@ -318,7 +318,7 @@ def test_a_grid_point_overrides_what_it_varies_and_nothing_else() -> None:
     )
     assert stage_options("segment", cfg, point) == "--length=60 --blend=5"
     assert stage_options("graph", cfg, point) == (
-        "--threshold=8 --successor-factor=7 --auto-degree=10 --contact-aware"
+        "--threshold=8 --successor-factor=7 --auto-degree=10 --auto-ceiling=0.9 --contact-aware"
     )
     assert stage_options("synthesize", cfg, point) == (
         "--frames=2400 --seed=7 --foot-cleanup=off --transition=blend"

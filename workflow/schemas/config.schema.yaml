@@ -174,6 +174,15 @@ properties:
         type: number
         minimum: 0
         default: 10
+      auto_ceiling:
+        description: >
+          threshold auto: never above the larger of the quantile part and this quantile of the
+          natural-successor distances d(i, i+1) (the graph keeps fewer segments instead and
+          graph.json warns; 0: no ceiling)
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.9
       prune:
         description: keep only the largest strongly connected component (no dead ends)
         type: boolean

@@ -12,5 +12,6 @@ In the order of the pipeline (each module imports only those above it):
 - ``distance``: the dense stage (the whole matrix); ``sparse``: the sparse stage (the pairs
   under a radius, by pivots and a k-d tree); ``merge``: shards joined into one file.
 - ``edges`` (rule 1), ``weights`` (rules 2–3, pruning), ``threshold`` (the auto threshold),
-  ``build`` (``build_graph``: the steps together), ``graph_file`` (GraphML + JSON written).
+  ``health`` (the walk's blended share and the warnings), ``build`` (``build_graph``: the steps
+  together), ``graph_file`` (GraphML + JSON written).
 """

@@ -29,9 +29,17 @@ import numpy as np
 from ..core.errors import InputError
 from .distances_file import check_distances
 from .edges import MinimaPool, candidate_edges, natural_distances, row_spans
+from .health import blended_share, warnings
 from .segments import Segments
 from .sparse_layout import SparseDistances
-from .threshold import AUTO_COVERAGE, AUTO_DEGREE, AUTO_QUANTILE, auto_threshold, offdiagonal_sample
+from .threshold import (
+    AUTO_CEILING,
+    AUTO_COVERAGE,
+    AUTO_DEGREE,
+    AUTO_QUANTILE,
+    auto_threshold,
+    offdiagonal_sample,
+)
 from .weights import SUCCESSOR_FACTOR, Edges, largest_scc, normalise, report_weights
 
 
@@ -57,6 +65,7 @@ class _Options:
     auto_quantile: float
     auto_coverage: float
     auto_degree: float
+    auto_ceiling: float
 
 
 def build_graph(
@@ -73,6 +82,7 @@ def build_graph(
     auto_quantile: float = AUTO_QUANTILE,
     auto_coverage: float = AUTO_COVERAGE,
     auto_degree: float = AUTO_DEGREE,
+    auto_ceiling: float = AUTO_CEILING,
 ) -> GraphResult:
     """The report's graph over ``dist`` (N×N array or dataset), pruned to its largest SCC."""
     if seg is not None:
@@ -83,7 +93,14 @@ def build_graph(
     if seg_clip is None:
         seg_clip = np.zeros(n, dtype=np.int64)
     opt = _Options(
-        successor_factor, self_edges, local_minima, prune, auto_quantile, auto_coverage, auto_degree
+        successor_factor,
+        self_edges,
+        local_minima,
+        prune,
+        auto_quantile,
+        auto_coverage,
+        auto_degree,
+        auto_ceiling,
     )
     _check_inputs(dist, seg, natural_next, opt)
     pool = MinimaPool.of(dist, natural_next, self_edges) if local_minima else None
@@ -103,6 +120,10 @@ def build_graph(
     edges, nodes = _prune(edges, n, t) if prune else (edges, np.arange(n, dtype=np.int64))
     removed = _removed(n, nodes, dead)
     summary = _summary(edges, n, nodes, seg_clip, t, info, dead, opt)
+    if seg is not None:
+        p, share = blended_share(edges, n, seg.length, seg.blend)
+        summary["walk_transitions_per_step"], summary["walk_blended_share"] = p, share
+    summary["warnings"] = warnings(summary)
     return GraphResult(edges=edges, nodes=nodes, threshold=t, summary=summary, removed=removed)
 
 
@@ -151,6 +172,10 @@ def _check_auto(opt: _Options) -> None:
         raise InputError.of_param(
             "auto_degree", "expected --auto-degree ≥ 0", f"found {opt.auto_degree}"
         )
+    if not 0 <= opt.auto_ceiling <= 1:
+        raise InputError.of_param(
+            "auto_ceiling", "expected 0 ≤ --auto-ceiling ≤ 1", f"found {opt.auto_ceiling}"
+        )
 
 
 def _choose_threshold(
@@ -176,6 +201,7 @@ def _choose_threshold(
             coverage=opt.auto_coverage,
             pool=pool,
             degree=opt.auto_degree,
+            ceiling=opt.auto_ceiling,
         )
     t = float(threshold)
     if not np.isfinite(t) or t < 0:
@@ -235,6 +261,9 @@ def _summary(
         {
             "auto_coverage": float(opt.auto_coverage),
             "auto_coverage_reached": bool(info["coverage_reached"]),
+            "auto_ceiling": float(opt.auto_ceiling),
+            "ceiling": float(info.get("ceiling", np.inf)),
+            "ceiling_bound": bool(info.get("ceiling_bound", False)),
         }
         if "coverage_reached" in info
         else {}
@@ -280,4 +309,5 @@ def format_summary(summary: dict[str, Any], removed: dict[str, Sequence[int]]) -
         if nodes:
             shown = ", ".join(str(i) for i in nodes[:20]) + (", …" if len(nodes) > 20 else "")
             lines.append(f"  removed ({reason.replace('_', ' ')}): {shown}")
+    lines += [f"warning: {w}" for w in summary.get("warnings", [])]
     return "\n".join(lines)

@@ -10,7 +10,14 @@ import numpy as np
 
 from ..core.errors import InputError
 from .distances_file import sample_rows
-from .edges import MinimaPool, check_radius, pairs_below, row_spans, stored_pairs_below
+from .edges import (
+    MinimaPool,
+    check_radius,
+    natural_distances,
+    pairs_below,
+    row_spans,
+    stored_pairs_below,
+)
 from .sparse_layout import SparseDistances
 from .weights import scc_coverage
 
@@ -25,6 +32,11 @@ AUTO_COVERAGE = 0.90  # … and at least enough for the largest SCC to hold this
 # transition at nearly every segment skated 0.70–0.97× the median source in 2 of 5 seeds even
 # after the footskate cleanup; 10 per node: docs/design.md §2). Below 3,334 segments it is inert.
 AUTO_DEGREE = 10.0
+# … and never above the larger of t_q and this quantile of the natural-successor distances
+# d(i, i+1): a transition costlier than 90 % of the data's own continuations is not added to
+# reach coverage; the graph keeps fewer segments instead (issue 21: CMU 09's auto 15.06 became
+# 8.13, its walks' precision 0.10 → 0.45; walker_back_side 3.37 → 3.05, P 0.50 → 0.83). 0: none.
+AUTO_CEILING = 0.9
 
 
 def offdiagonal_sample(dist: Any) -> np.ndarray:
@@ -168,15 +180,18 @@ def auto_threshold(
     coverage: float = AUTO_COVERAGE,
     pool: MinimaPool | None = None,
     degree: float = AUTO_DEGREE,
+    ceiling: float = AUTO_CEILING,
 ) -> tuple[float, dict[str, Any]]:
-    """Scale-free threshold: ``max(t_q, t_cover)``.
+    """Scale-free threshold: ``min(max(t_q, t_cover), max(t_q, c))``.
 
     ``t_q`` is the ``quantile`` of the off-diagonal distances (enough transitions for variety),
     lowered to ``degree / (N − 1)`` where that is smaller (at most ``degree`` transitions per
     segment on average, whatever the database's size; 0: no cap);
     ``t_cover`` is the smallest quantile level (0.1 % steps) whose graph, built by the same rules,
     has a largest SCC holding ``coverage`` of the nodes. If no t reaches ``coverage`` (possible
-    with ``local_minima``), the smallest t reaching the best coverage is used.
+    with ``local_minima``), the smallest t reaching the best coverage is used. ``c`` is the
+    ``ceiling`` quantile of the natural-successor distances (0: none): coverage is never bought
+    with transitions dearer than that (``info["ceiling_bound"]`` says it bound).
     """
     n = natural_next.size
     vals = offdiagonal_sample(dist)
@@ -190,11 +205,24 @@ def auto_threshold(
     cover = _CoverageProbe(dist, natural_next, vals, levels, self_edges, pool, coverage)
     lo = min(int(np.searchsorted(levels, quantile - 1e-12)), cover.top)
     k = _first_covering(cover, lo, coverage)
+    t, level, reached = cover.t_at(k), float(levels[k]), bool(cover(k) >= coverage)
+    rule = f"max(q{quantile:.3g}, smallest quantile with largest SCC >= {coverage:g})"
+    info: dict[str, Any] = {}
+    if ceiling > 0:
+        nat = natural_distances(dist, natural_next)
+        nat = nat[np.isfinite(nat)]
+        cap = max(cover.t_at(lo), float(np.quantile(nat, ceiling))) if nat.size else np.inf
+        rule = f"min({rule}, max(q{quantile:.3g}, natural-successor q{ceiling:g}))"
+        info = {"ceiling": float(cap), "ceiling_bound": bool(t > cap)}
+        if t > cap:
+            t, reached = cap, False
+            level = float(np.searchsorted(vals, t) / vals.size)
     if cover.sparse:
-        check_radius(dist, cover.t_at(k))
-    return cover.t_at(k), {
-        "rule": f"max(q{quantile:.3g}, smallest quantile with largest SCC >= {coverage:g})",
-        "quantile": float(levels[k]),
+        check_radius(dist, t)
+    return t, {
+        "rule": rule,
+        "quantile": level,
         "probes": len(cover.seen),
-        "coverage_reached": bool(cover(k) >= coverage),
+        "coverage_reached": reached,
+        **info,
     }

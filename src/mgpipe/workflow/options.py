@@ -85,6 +85,7 @@ STAGES: dict[str, tuple[Option, ...]] = {
         Option("threshold", "graph.threshold"),
         Option("successor_factor", "graph.successor_factor"),
         Option("auto_degree", "graph.auto_degree"),
+        Option("auto_ceiling", "graph.auto_ceiling"),
         Option("no_prune", "graph.prune", operator.not_),
         Option("contact_aware", "graph.contact_aware"),
     ),

@@ -17,7 +17,7 @@ from ...graph.metrics.root_motion import parse_root_motion
 from ...graph.segments import read_segments
 from ...graph.sparse import AUTO_SPARSE_N, KEEP_QUANTILE, PIVOTS, choose_method, write_sparse
 from ...graph.sparse_layout import SparseDistances
-from ...graph.threshold import AUTO_COVERAGE, AUTO_DEGREE, AUTO_QUANTILE
+from ...graph.threshold import AUTO_CEILING, AUTO_COVERAGE, AUTO_DEGREE, AUTO_QUANTILE
 from ...graph.weights import SUCCESSOR_FACTOR
 from ...motion.contacts import CONTACT_PENALTY, ContactPenalty, window_labels
 from ..options import fraction, integer, non_negative, positive
@@ -148,6 +148,14 @@ def _register_graph(sub: argparse._SubParsersAction) -> None:
         help="auto: the quantile is lowered so that segments get at most this many transitions "
         f"on average (default {AUTO_DEGREE:g}; 0: no cap; it matters from "
         f"{int(AUTO_DEGREE / AUTO_QUANTILE) + 1:,} segments)",
+    )
+    parser.add_argument(
+        "--auto-ceiling",
+        type=fraction,
+        default=AUTO_CEILING,
+        help="auto: never above the larger of the quantile part and this quantile of the "
+        f"natural-successor distances (default {AUTO_CEILING:g}; 0: no ceiling); the graph "
+        "keeps fewer segments instead, with a warning",
     )
     parser.add_argument(
         "--auto-coverage",
@@ -290,6 +298,7 @@ def _graph(args: argparse.Namespace) -> int:
                 auto_quantile=args.auto_quantile,
                 auto_coverage=args.auto_coverage,
                 auto_degree=args.auto_degree,
+                auto_ceiling=args.auto_ceiling,
             )
         except InputError as err:
             if err.file is None and err.option is None:
