@@ -29,6 +29,7 @@ from mgpipe.motion.mirror import (
     mirror_residual,
     mirrored_rig,
     partner_names,
+    posture_offsets,
     skeleton_asymmetry,
 )
 from mgpipe.motion.rotations import root_facing
@@ -266,3 +267,25 @@ def test_segments_mirror_to_path_and_metrics(tmp_path):
     assert tb["sources_left_deg"] > 180
     by = {s["name"]: s for s in rep["sources"]}
     assert by["16_17~mirror"]["accel_p999"] == pytest.approx(by["16_17"]["accel_p999"], rel=0.05)
+
+
+@pytest.mark.parametrize("case", tuple(CASES))
+def test_posture_offsets_keep_the_actors_mean_posture(case):
+    """Mirrored about the mean posture, every 3-dof bone's mean rotation is the captured one's
+    (the chordal mean commutes with the left factor c_k); without offsets the exact mirror sits
+    degrees off it (CMU 16's hands: 35–38°)."""
+    _, _, rig, t, q = pose_of(case)
+    plan = mirror_plan(rig)
+    offsets = posture_offsets(plan, rig, q)
+    _, plain, _ = mirror_pose(plan, rig, t, q)
+    _, kept, _ = mirror_pose(plan, rig, t, q, offsets)
+    gap_plain, gap_kept = [], []
+    for k in range(1, rig.n_joints):
+        if len(rig.rot_dofs[k]) != 3:
+            continue
+        own = Rotation.from_quat(q[:, k]).mean()
+        gap_kept.append((own.inv() * Rotation.from_quat(kept[:, k]).mean()).magnitude())
+        gap_plain.append((own.inv() * Rotation.from_quat(plain[:, k]).mean()).magnitude())
+    assert np.degrees(max(gap_kept)) < 1e-6
+    assert np.degrees(max(gap_plain)) > 1.0
+    np.testing.assert_array_equal(offsets[0], [0.0, 0.0, 0.0, 1.0])  # the root is left alone
