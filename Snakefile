@@ -2,6 +2,8 @@
 # default dataset; `snakemake -c2 all` builds every dataset. Config keys:
 # workflow/schemas/config.schema.yaml. Logic lives in the mgpipe.workflow package.
 
+import sys
+
 from snakemake.utils import min_version, validate
 
 min_version("8.0")
@@ -33,6 +35,12 @@ include: "workflow/rules/paths.smk"
 
 
 report: "workflow/report/workflow.rst"
+
+
+onsuccess:
+    # the batch's summary: every dataset whose graph.json warns (docs/workflow.md)
+    for line in graph_warnings(DATASETS.batch):
+        print(f"mgpipe: warning: {line}", file=sys.stderr)
 
 
 localrules:

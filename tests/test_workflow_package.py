@@ -496,3 +496,13 @@ def test_jobs_name_one_interpreter_whichever_name_started_snakemake(tmp_path: Pa
     other.mkdir()
     (other / "python3").write_text("")  # a different interpreter: keeps its own name
     assert interpreter(str(other / "python3")) == str(other / "python3")
+
+
+def test_graph_warnings_name_the_datasets(tmp_path):
+    from mgpipe.workflow.summary import graph_warnings
+
+    for ds, warns in (("ok", []), ("cmu09", ["the graph keeps 63 of 109 segments"])):
+        (tmp_path / ds).mkdir()
+        (tmp_path / ds / "graph.json").write_text(json.dumps({"warnings": warns}))
+    got = graph_warnings(["ok", "cmu09", "unbuilt"], str(tmp_path))
+    assert got == ["cmu09: the graph keeps 63 of 109 segments"]

@@ -14,6 +14,7 @@ from mgpipe.workflow.datasets import CMU_DIR, Datasets, rule_free_names
 from mgpipe.workflow.interpreter import interpreter
 from mgpipe.workflow.options import follow_spec, opts, stage_options
 from mgpipe.workflow.studies import STAGE_DIRS, check_segment_params, graph_dir, load_studies
+from mgpipe.workflow.summary import graph_warnings
 from mgpipe.workflow.targets import (
     CAPTIONS,
     PLOTS,

@@ -174,3 +174,16 @@ def main(snakemake: Any) -> None:
         f"study {snakemake.wildcards.study} on {p.dataset}: {len(rows)} points",
     )
     print(f"{len(rows)} points → {snakemake.output.table}, {snakemake.output.plot}")
+
+
+def graph_warnings(names: list[str], results: str = "results") -> list[str]:
+    """``ds: warning`` for every dataset whose ``results/{ds}/graph.json`` carries warnings (a
+    graph keeping < 90 % of its segments, walks blending > 50 %): the batch's closing summary,
+    so a degenerate graph among many datasets is named at the end of the run, not only in its
+    log (docs/workflow.md)."""
+    out = []
+    for ds in names:
+        path = Path(results) / ds / "graph.json"
+        if path.is_file():
+            out += [f"{ds}: {w}" for w in json.loads(path.read_text()).get("warnings", [])]
+    return out
