@@ -123,8 +123,18 @@ def build_graph(
     if seg is not None:
         p, share = blended_share(edges, n, seg.length, seg.blend)
         summary["walk_transitions_per_step"], summary["walk_blended_share"] = p, share
+        summary["removed_by_clip"] = removed_by_clip(seg, nodes)
     summary["warnings"] = warnings(summary)
     return GraphResult(edges=edges, nodes=nodes, threshold=t, summary=summary, removed=removed)
+
+
+def removed_by_clip(seg: Segments, nodes: np.ndarray) -> dict[str, list[int]]:
+    """Clip name → [segments removed, segments], for clips that lost any (most removed first):
+    which part of the data a pruned graph leaves out."""
+    total = np.bincount(seg.seg_clip, minlength=len(seg.clip_names))
+    kept = np.bincount(seg.seg_clip[nodes], minlength=len(seg.clip_names))
+    order = sorted(np.flatnonzero(kept < total), key=lambda c: (-(total[c] - kept[c]), c))
+    return {str(seg.clip_names[c]): [int(total[c] - kept[c]), int(total[c])] for c in order}
 
 
 def _check_inputs(dist: Any, seg: Segments | None, natural_next: np.ndarray, opt: _Options) -> None:
@@ -262,7 +272,7 @@ def _summary(
             "auto_coverage": float(opt.auto_coverage),
             "auto_coverage_reached": bool(info["coverage_reached"]),
             "auto_ceiling": float(opt.auto_ceiling),
-            "ceiling": float(info.get("ceiling", np.inf)),
+            "ceiling": float(info["ceiling"]) if "ceiling" in info else None,
             "ceiling_bound": bool(info.get("ceiling_bound", False)),
         }
         if "coverage_reached" in info

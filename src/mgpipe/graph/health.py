@@ -56,10 +56,13 @@ def warnings(summary: dict[str, Any]) -> list[str]:
             if summary.get("ceiling_bound")
             else f"transitions under the threshold {t:.4g} do not join the rest"
         )
+        lost = list(summary.get("removed_by_clip", {}).items())
+        where = ", ".join(f"{c} {r}/{t}" for c, (r, t) in lost[:4]) + (", …" if lost[4:] else "")
         out.append(
             f"the graph keeps {summary['nodes']} of {summary['segments']} segments "
-            f"({summary['scc_fraction']:.0%} < {MIN_SCC:.0%}): {why}; set --threshold for "
-            "coverage at any cost"
+            f"({summary['scc_fraction']:.0%} < {MIN_SCC:.0%}"
+            + (f"; left out of {len(lost)} clips: {where}" if lost else "")
+            + f"): {why}; set --threshold for coverage at any cost"
         )
     blended = summary.get("walk_blended_share")
     if blended is not None and blended > MAX_BLENDED:

@@ -17,7 +17,7 @@ from .sparse_layout import write_arrays
 
 # Attributes every shard of one run shares (and the sparse stage's parameters, when sparse).
 _SAME = ("format", "layout", "metric", "units", "blend", "length", "segments")
-_SAME += ("segments_fingerprint", "weights")
+_SAME += ("segments_fingerprint", "weights", "root_motion")
 _SAME_SPARSE = ("radius", "keep_quantile", "keep_radius", "pivots")
 # Attributes of one shard's run only: summed (csr) or rewritten for the whole.
 _PER_SHARD = ("candidates", "bound_passed", "row_start", "row_stop")

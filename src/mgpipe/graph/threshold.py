@@ -208,10 +208,10 @@ def auto_threshold(
     t, level, reached = cover.t_at(k), float(levels[k]), bool(cover(k) >= coverage)
     rule = f"max(q{quantile:.3g}, smallest quantile with largest SCC >= {coverage:g})"
     info: dict[str, Any] = {}
-    if ceiling > 0:
-        nat = natural_distances(dist, natural_next)
-        nat = nat[np.isfinite(nat)]
-        cap = max(cover.t_at(lo), float(np.quantile(nat, ceiling))) if nat.size else np.inf
+    nat = natural_distances(dist, natural_next) if ceiling > 0 else np.zeros(0)
+    nat = nat[np.isfinite(nat)]
+    if nat.size:  # a ceiling needs natural successors
+        cap = max(cover.t_at(lo), float(np.quantile(nat, ceiling)))
         rule = f"min({rule}, max(q{quantile:.3g}, natural-successor q{ceiling:g}))"
         info = {"ceiling": float(cap), "ceiling_bound": bool(t > cap)}
         if t > cap:
