@@ -475,12 +475,20 @@ def test_written_amc_reproduces_the_synthesized_pose(walker, walker_outputs):
     assert np.abs(back - pos).max() < 1e-4  # 6 decimals in the file
 
 
+def _rotation_steps(angles: np.ndarray) -> np.ndarray:
+    """(F − 1,) degrees each frame's rotation turns from the last (AMC rx ry rz channels)."""
+    r = Rotation.from_euler("xyz", angles, degrees=True)
+    return np.degrees((r[:-1].inv() * r[1:]).magnitude())
+
+
 def test_euler_channels_stay_continuous_across_joins(walker, walker_outputs):
     """pose_to_channels unwraps over frames: at the joins (blended frames) no channel jumps, and
     bones change no faster than 1.5× the fastest change the captured clips have (+0.5°).
 
-    (Away from joins the root can swing fast where the heading passes ±90°: XYZ Euler gimbal lock,
-    the same as in the source files; FK is unaffected, see the read-back test.)"""
+    (The root's channels can swing fast where the heading passes ±90°: XYZ Euler gimbal lock, the
+    same as in the source files, and a join can fall there (seed 0's frame 2315: 75° in the
+    channels, 0.7° of rotation); FK is unaffected, see the read-back test. The root is judged by
+    the rotation's own step.)"""
     o = walker_outputs["joint_angle", False]
     skel = walker["seg"].skeleton
     tpl = walker["seg"].amc_template
@@ -494,10 +502,15 @@ def test_euler_channels_stay_continuous_across_joins(walker, walker_outputs):
             if b == bone and d.startswith("r")
         ]
         step = np.abs(np.diff(out[:, k], axis=0))[joins].max()
-        assert step < 45, (bone, step)
-        if bone != "root":
-            src = max(np.abs(np.diff(c[:, k], axis=0)).max() for c in srcs)
+        if bone == "root":  # its channels swing at gimbal lock (heading ±90°), a join or not:
+            # judge the rotation itself (AMC's xyz order: M = Rz·Ry·Rx)
+            step = _rotation_steps(out[:, k])[joins].max()
+            src = max(_rotation_steps(c[:, k]).max() for c in srcs)
             assert step <= 1.5 * src + 0.5, (bone, step, src)
+            continue
+        assert step < 45, (bone, step)
+        src = max(np.abs(np.diff(c[:, k], axis=0)).max() for c in srcs)
+        assert step <= 1.5 * src + 0.5, (bone, step, src)
 
 
 def _ratios(walker, amc, tsv):
