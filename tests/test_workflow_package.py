@@ -318,7 +318,7 @@ def test_a_grid_point_overrides_what_it_varies_and_nothing_else() -> None:
     )
     assert stage_options("segment", cfg, point) == "--length=60 --blend=5"
     assert stage_options("graph", cfg, point) == (
-        "--threshold=8 --successor-factor=7 --auto-degree=10 --contact-aware"
+        "--threshold=8 --successor-factor=7 --auto-degree=10 --auto-ceiling=0.9 --contact-aware"
     )
     assert stage_options("synthesize", cfg, point) == (
         "--frames=2400 --seed=7 --foot-cleanup=off --transition=blend"
@@ -496,3 +496,13 @@ def test_jobs_name_one_interpreter_whichever_name_started_snakemake(tmp_path: Pa
     other.mkdir()
     (other / "python3").write_text("")  # a different interpreter: keeps its own name
     assert interpreter(str(other / "python3")) == str(other / "python3")
+
+
+def test_graph_warnings_name_the_datasets(tmp_path):
+    from mgpipe.workflow.summary import graph_warnings
+
+    for ds, warns in (("ok", []), ("cmu09", ["the graph keeps 63 of 109 segments"])):
+        (tmp_path / ds).mkdir()
+        (tmp_path / ds / "graph.json").write_text(json.dumps({"warnings": warns}))
+    got = graph_warnings(["ok", "cmu09", "unbuilt"], str(tmp_path))
+    assert got == ["cmu09: the graph keeps 63 of 109 segments"]

@@ -76,6 +76,7 @@ STAGES: dict[str, tuple[Option, ...]] = {
     "distances": (
         Option("metric", "distance.metric"),
         Option("weights", "distance.weights", _weights),
+        Option("root_motion", "distance.root_motion", _weights),
         Option("method", "distance.method"),
         Option("keep_quantile", "distance.keep_quantile", float),
         Option("keep_radius", "distance.keep_radius", lambda r: None if r is None else float(r)),
@@ -84,6 +85,7 @@ STAGES: dict[str, tuple[Option, ...]] = {
         Option("threshold", "graph.threshold"),
         Option("successor_factor", "graph.successor_factor"),
         Option("auto_degree", "graph.auto_degree"),
+        Option("auto_ceiling", "graph.auto_ceiling"),
         Option("no_prune", "graph.prune", operator.not_),
         Option("contact_aware", "graph.contact_aware"),
     ),
