@@ -26,7 +26,8 @@ def files(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("graphml")
     chans = [smooth_channels(300, 31), smooth_channels(260, 32), smooth_channels(200, 33)]
     seg = segments_of(tmp, chans, 10, 4)
-    r = build_graph(compute_distances(seg).distances, seg, threshold="auto")
+    # random smooth channels sit far apart: no ceiling, so the graph has edges to read
+    r = build_graph(compute_distances(seg).distances, seg, threshold="auto", auto_ceiling=0)
     assert len(r.edges) > 100
     write_graph(tmp / "ours.graphml", r, seg, segments_fingerprint=seg.fingerprint)
     ref = to_networkx(r, seg, segments_fingerprint=seg.fingerprint)
@@ -168,13 +169,21 @@ def test_anything_else_goes_to_networkx(files, tmp_path, case):
             check_graph(a, seg, str(p))
 
 
+def first_node(text: str) -> str:
+    """The first node id in the file (which segments survive the graph's pruning depends on it)."""
+    return re.search(r'<node id="(\d+)"', text).group(1)
+
+
 @pytest.mark.parametrize(
     "edit, message",
     [
         (lambda t: t.replace('<data key="n2">0</data>', '<data key="n2">7</data>', 1), "start=0"),
         (lambda t: t.replace('<data key="e0">', '<data key="e0">-', 1), "non-negative"),
         (lambda t: re.sub(r'(key="e0">)[^<]*', r"\1nan", t, count=1), "non-negative"),
-        (lambda t: re.sub(r'(id|source|target)="0"', r'\1="100000"', t), "node ids 0…"),
+        (
+            lambda t: re.sub(rf'(id|source|target)="{first_node(t)}"', r'\1="100000"', t),
+            "node ids 0…",
+        ),
         (lambda t: t.replace('<data key="g0">', '<data key="g0">x', 1), "segments_fingerprint"),
     ],
 )
