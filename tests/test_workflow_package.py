@@ -82,7 +82,17 @@ def test_strings_the_schema_wants_stay_strings() -> None:
         ({"synthesis": {"frames": 10**10}}, "synthesis.frames: 10000000000 is greater than"),
         ({"synthesis": {"seed": -1}}, "synthesis.seed: -1 is less than the minimum of 0"),
         ({"segment": "{length: 60"}, "(a --config value must be YAML, quoted for the shell"),
-        ({"bogus": 1}, "Additional properties are not allowed ('bogus' was unexpected)"),
+        ({"bogus": 1}, "(top level): unknown key 'bogus' (known here: datasets, datasets_dir,"),
+        # an unknown key suggests the nearest valid one (issue 22 #8)
+        ({"segmnt": {"length": 3}}, "(top level): unknown key 'segmnt'; did you mean 'segment'?"),
+        ({"segment": {"lenght": 3}}, "segment: unknown key 'lenght'; did you mean 'length'?"),
+        (
+            {"datasets": {"x": {"asf": "a.asf", "amcs": ["b.amc"]}}},
+            "datasets.x: unknown key 'amcs'; did you mean 'amc'?",
+        ),
+        # `$` matches before a final newline: the name pattern ends at the end of the string
+        ({"datasets": {"walk\n": {"asf": "a.asf", "amc": ["b.amc"]}}}, "'walk\\n' is not a usable"),
+        ({"studies": {"s\n": {"dataset": "walk", "grid": {}}}}, "'s\\n' is not a usable name"),
     ],
 )
 def test_a_bad_value_is_named_in_one_line(over: dict, message: str) -> None:

@@ -9,9 +9,16 @@ from snakemake.settings.types import DeploymentMethod
 
 from mgpipe.core.errors import InputError
 from mgpipe.workflow.codehash import stage_hash
-from mgpipe.workflow.config import check_config, check_yaml_file, load_schema, name_pattern
+from mgpipe.workflow.config import (
+    check_config,
+    check_yaml_file,
+    load_schema,
+    name_pattern,
+    name_wildcard,
+)
 from mgpipe.workflow.datasets import CMU_DIR, Datasets, rule_free_names
 from mgpipe.workflow.interpreter import interpreter
+from mgpipe.workflow.messages import RunMessages, clear_run_record, write_run_record
 from mgpipe.workflow.options import follow_spec, opts, stage_options
 from mgpipe.workflow.studies import STAGE_DIRS, check_segment_params, graph_dir, load_studies
 from mgpipe.workflow.targets import (
@@ -24,14 +31,32 @@ from mgpipe.workflow.targets import (
 
 SCHEMA_PATH = Path(workflow.basedir) / "workflow/schemas/config.schema.yaml"
 SCHEMA = load_schema(SCHEMA_PATH)
+# The last lines of a run that stops are mgpipe's: the ERROR line and what to do next
+# (mgpipe.workflow.messages; the handlers below and in the Snakefile).
+MESSAGES = RunMessages.install()
 
 
 def checked(fn, *args):
-    """``fn(*args)`` with its InputError turned into Snakemake's one-line WorkflowError."""
+    """``fn(*args)`` with its InputError turned into Snakemake's WorkflowError, shown as the one
+    line ``ERROR …`` (MESSAGES)."""
     try:
         return fn(*args)
     except InputError as err:
+        MESSAGES.raised.append(str(err))
         raise WorkflowError(str(err)) from None
+
+
+onstart:
+    write_run_record()
+
+
+onsuccess:
+    clear_run_record()
+
+
+onerror:
+    clear_run_record()
+    MESSAGES.end(log)
 
 
 # Jobs run mgpipe with the Python that runs Snakemake (its environment holds mgpipe; cluster jobs

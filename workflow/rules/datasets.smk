@@ -9,7 +9,7 @@ CMU_MIRROR = config["cmu_mirror"]
 
 
 wildcard_constraints:
-    ds=SCHEMA["$defs"]["name"]["pattern"].strip("^$"),
+    ds=name_wildcard(SCHEMA),
     clip=r"[^/]+",
     subject=r"\d+",
     trial=r"\d+",

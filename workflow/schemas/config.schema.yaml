@@ -306,8 +306,11 @@ $defs:
     minimum: 1
     maximum: 1000000000
   name:
+    description: >
+      a dataset, study or path name (a part of file paths and a target rule's name). The pattern
+      ends with (?![\s\S]), the end of the string: `$` would also match before a final newline.
     type: string
-    pattern: "^[A-Za-z0-9][A-Za-z0-9_.+-]*$"
+    pattern: "^[A-Za-z0-9][A-Za-z0-9_.+-]*(?![\\s\\S])"
   fps:
     type: number
     exclusiveMinimum: 0

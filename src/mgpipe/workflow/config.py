@@ -14,6 +14,7 @@ included); nothing here walks the schema by hand.
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from collections.abc import Iterator
@@ -53,9 +54,22 @@ def check_yaml_file(path: str | Path) -> None:
         raise InputError(p, None, "expected valid YAML", f"found {err}") from None
 
 
+#: How the schema's name pattern ends: the end of the string (``$`` also matches before a
+#: final newline, so ``"walk\n"`` would pass).
+END_OF_STRING = r"(?![\s\S])"
+
+
 def name_pattern(schema: dict[str, Any]) -> re.Pattern[str]:
     """The schema's dataset/study name pattern (``$defs/name``), compiled."""
     return re.compile(schema["$defs"]["name"]["pattern"])
+
+
+def name_wildcard(schema: dict[str, Any]) -> str:
+    """The name pattern as a wildcard constraint (Snakemake anchors those itself)."""
+    pattern = schema["$defs"]["name"]["pattern"]
+    if not (pattern.startswith("^") and pattern.endswith(END_OF_STRING)):
+        raise AssertionError(f"the schema's name pattern lost its anchors: {pattern}")
+    return pattern[1 : -len(END_OF_STRING)]
 
 
 def _types(value: str | list[str]) -> list[str]:
@@ -134,6 +148,18 @@ def _describe(schema: dict[str, Any]) -> str:
     return words
 
 
+def _unknown_keys(err: jsonschema.ValidationError) -> str:
+    """ "unknown key 'segmnt'; did you mean 'segment'?" with the keys the schema knows there."""
+    known = list(err.schema.get("properties", {}))
+    unknown = [k for k in err.instance if k not in known]
+    if not unknown or not known:
+        return err.message
+    key = str(unknown[0])
+    close = difflib.get_close_matches(key, known, n=1, cutoff=0.75)
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    return f"unknown key {key!r}{hint} (known here: {', '.join(known)})"
+
+
 def check_config(config: dict[str, Any], schema: dict[str, Any]) -> None:
     """Coerce ``config`` in place, then raise one InputError naming the first bad key.
 
@@ -151,6 +177,15 @@ def check_config(config: dict[str, Any], schema: dict[str, Any]) -> None:
         while err.context:  # a dict that fits no branch: the branch that got furthest
             err = jsonschema.exceptions.best_match(err.context)
         msg = err.message
+        if err.validator == "additionalProperties" and isinstance(err.instance, dict):
+            msg = _unknown_keys(err)
+        elif err.validator == "pattern" and err.validator_value == schema["$defs"]["name"].get(
+            "pattern"
+        ):
+            msg = (
+                f"{err.instance!r} is not a usable name: expected letters, digits and _ . + - "
+                "(the first a letter or digit) and nothing else (no space or line break)"
+            )
         if (
             err.validator == "type"
             and isinstance(err.instance, str)
