@@ -63,3 +63,15 @@ for _ds in checked(rule_free_names, DATASETS.names, {r.name for r in workflow.ru
         input:
             lambda w, ds=_ds: dataset_targets([ds]),
         localrule: True
+
+
+# One target per configured path, named after it: `snakemake -c2 figure8` follows it on every
+# dataset and writes its whole set (motion, walk, metrics, figures, animation, viewer).
+for _path in checked(rule_free_names, config["paths"], {r.name for r in workflow.rules}, "path"):
+
+    rule:
+        name:
+            _path
+        input:
+            lambda w, p=_path: [f for ds in DATASETS.names for f in path_targets(ds, p)],
+        localrule: True

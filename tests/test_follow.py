@@ -223,7 +223,7 @@ def test_cli_follow_writes_the_motion_and_metrics_measure_it(walk16, tmp_path, c
     args = [str(walk16["gpath"]), seg.path, "-o", str(out), "--path", str(tsv)]
     assert main(["synthesize", *args, "--follow", "line:8"]) == 0
     said = capsys.readouterr().out
-    assert "followed 8.0 of 8.0 m" in said and "deviation mean" in said
+    assert "followed the whole path (8.0 m) in" in said and "deviation mean" in said
     rows = read_path(tsv)
     assert rows[0]["output_start"] == 0 and rows[-1]["output_stop"] > 0
     asf = walk16["root"] / "16.asf"

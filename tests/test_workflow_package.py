@@ -490,6 +490,8 @@ def test_rule_names_are_not_dataset_names() -> None:
     assert rule_free_names(["walk", "run16"], {"all", "graph"}) == ["walk", "run16"]
     with pytest.raises(InputError, match="dataset 'graph': the name is a rule's name"):
         rule_free_names(["walk", "graph"], {"all", "graph"})
+    with pytest.raises(InputError, match="path 'walk': the name is a rule's name"):
+        rule_free_names(["figure8", "walk"], {"all", "walk"}, "path")  # walk: a dataset's rule
 
 
 def test_jobs_name_one_interpreter_whichever_name_started_snakemake(tmp_path: Path) -> None:

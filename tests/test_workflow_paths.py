@@ -147,7 +147,7 @@ def test_a_path_target_writes_motion_walk_and_metrics(followed: Path) -> None:
     assert f["finished"] and f["deviation_mean_m"] < 0.15, f
     assert "ratios" in m and m["output"]["frames"] == f["frames"]
     log = (followed / "logs/w/paths/line/follow.log").read_text()
-    assert "followed 4.0 of 4.0 m" in log
+    assert "followed the whole path (4.0 m) in" in log
     assert (out / "line/line.gif").read_bytes()[:6] == b"GIF89a"
     assert (out / "line/plots/trajectory.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "w: path line" in (out / "line/viewer.html").read_text(encoding="utf-8")[:20000]

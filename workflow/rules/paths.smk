@@ -1,7 +1,12 @@
 # Path following (docs/follow.md): motion that walks each configured path (config `paths:`),
 # its metrics against the path and the sources; path studies over the graph, search and path.
 
-from mgpipe.workflow.paths import PATH_STAGE_DIRS, check_paths, load_path_studies
+from mgpipe.workflow.paths import (
+    PATH_STAGE_DIRS,
+    check_paths,
+    load_path_studies,
+    write_follow_file,
+)
 
 checked(check_paths, config)
 PATH_STUDIES = checked(load_path_studies, config, DATASETS)
@@ -25,6 +30,8 @@ localrules:
     paths,
     path_studies,
     path_study_summary,
+    follow_file,
+    path_study_follow_file,
 
 
 rule paths:
@@ -32,6 +39,19 @@ rule paths:
     figures (the path under the trajectory) and the animation (the path on the ground)."""
     input:
         [f for ds in DATASETS.names for name in config["paths"] for f in path_targets(ds, name)],
+
+
+rule follow_file:
+    """The path to follow as the JSON file --follow reads: a polyline of any size, no
+    command-line limit."""
+    output:
+        "results/{ds}/paths/{path}/follow.json",
+    log:
+        "logs/{ds}/paths/{path}/follow_file.log",
+    params:
+        spec=lambda w: follow_spec(config, w),
+    run:
+        write_follow_file(output[0], params.spec, log[0])
 
 
 rule path_studies:
@@ -47,6 +67,7 @@ rule follow:
     input:
         graph="results/{ds}/graph.graphml",
         segments="results/{ds}/segments.h5",
+        follow="results/{ds}/paths/{path}/follow.json",
     output:
         amc="results/{ds}/paths/{path}.amc",
         path=report(
@@ -62,12 +83,11 @@ rule follow:
     conda:
         "../envs/mgpipe.yaml"
     params:
-        spec=lambda w: follow_spec(config, w),
         args=lambda w: stage_options("follow", config, w),
         code=stage_hash("synthesize"),
     shell:
         f"{MGPIPE} synthesize -o {{output.amc:q}} --path={{output.path:q}}"
-        " --follow={params.spec:q} {params.args} -- {input.graph:q} {input.segments:q}"
+        " --follow={input.follow:q} {params.args} -- {input.graph:q} {input.segments:q}"
         " > {log:q} 2>&1"
 
 
@@ -78,6 +98,7 @@ rule follow_metrics:
         path="results/{ds}/paths/{path}/path.tsv",
         asf=lambda w: dataset(job_dataset(w)).asf,
         sources="results/{ds}/segments.h5",  # every clip of the graph, on its skeleton
+        follow="results/{ds}/paths/{path}/follow.json",
     output:
         report(
             "results/{ds}/paths/{path}/metrics.json",
@@ -92,12 +113,11 @@ rule follow_metrics:
     conda:
         "../envs/mgpipe.yaml"
     params:
-        spec=lambda w: follow_spec(config, w),
         args=lambda w: opts(fps=dataset(job_dataset(w)).fps),
         code=stage_hash("metrics"),
     shell:
         f"{MGPIPE} metrics --asf={{input.asf:q}} --path={{input.path:q}} --json={{output:q}}"
-        " --follow={params.spec:q} {params.args} --sources {input.sources:q} -- {input.amc:q}"
+        " --follow={input.follow:q} {params.args} --sources {input.sources:q} -- {input.amc:q}"
         " > {log:q} 2>&1"
 
 
@@ -110,6 +130,7 @@ rule follow_render:
         summary="results/{ds}/graph.json",
         amc="results/{ds}/paths/{path}.amc",
         path="results/{ds}/paths/{path}/path.tsv",
+        follow="results/{ds}/paths/{path}/follow.json",
     output:
         plots=[
             report(
@@ -133,14 +154,13 @@ rule follow_render:
     conda:
         "../envs/mgpipe.yaml"
     params:
-        spec=lambda w: follow_spec(config, w),
         plots_dir=lambda w, output: str(Path(output.plots[0]).parent),
         code=stage_hash("render"),
     shell:
         f"{MGPIPE} render --segments={{input.segments:q}} --distances={{input.distances:q}}"
         " --graph={input.graph:q} --amc={input.amc:q} --path={input.path:q}"
         " --dataset={wildcards.ds:q} --plots-dir={params.plots_dir:q} --gif={output.gif:q}"
-        " --follow={params.spec:q} --no-mp4 > {log:q} 2>&1"
+        " --follow={input.follow:q} --no-mp4 > {log:q} 2>&1"
 
 
 use rule viewer as follow_viewer with:
@@ -201,10 +221,18 @@ use rule graph as path_study_graph with:
         f"{PATH_LOG}/{PATH_STAGE_DIRS['graph']}/graph.benchmark.tsv"
 
 
+use rule follow_file as path_study_follow_file with:
+    output:
+        f"{PATH_MOTION_DIR}/follow.json",
+    log:
+        f"{PATH_LOG}/{PATH_STAGE_DIRS['motion']}/follow_file.log",
+
+
 use rule follow as path_study_follow with:
     input:
         graph=f"{PATH_GRAPH_DIR}/graph.graphml",
         segments=f"{PATH_SEGMENTS_DIR}/segments.h5",
+        follow=f"{PATH_MOTION_DIR}/follow.json",
     output:
         amc=f"{PATH_MOTION_DIR}/motion.amc",
         path=f"{PATH_MOTION_DIR}/path.tsv",
@@ -220,6 +248,7 @@ use rule follow_metrics as path_study_metrics with:
         path=f"{PATH_MOTION_DIR}/path.tsv",
         asf=lambda w: dataset(job_dataset(w)).asf,
         sources=f"{PATH_SEGMENTS_DIR}/segments.h5",
+        follow=f"{PATH_MOTION_DIR}/follow.json",
     output:
         f"{PATH_MOTION_DIR}/metrics.json",
     log:

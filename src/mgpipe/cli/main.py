@@ -1,4 +1,5 @@
-"""The ``mgpipe`` command. Each module in ``mgpipe.cli.commands`` registers its own subcommands.
+"""The ``mgpipe`` command. Each module in ``mgpipe.cli.commands`` registers its own subcommands,
+in the pipeline order of ``commands.MODULES``.
 
 Every failure is one line on stderr in the error format of ``mgpipe.core.errors`` (README):
 bad input and bad option values exit 2; an interrupted command exits 130 and a closed output pipe
@@ -11,9 +12,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
-import pkgutil
 import re
 import sys
+import textwrap
 
 from .. import __version__
 from ..core.errors import InputError
@@ -59,11 +60,29 @@ def usage_message(prog: str, message: str) -> str:
     return f"{prog}: {message}{hint}"
 
 
+_DESCRIPTION = """\
+Motion graphs from ASF/AMC motion capture: clips in, a graph of their segments, endless new \
+motion out. The commands, in pipeline order (each has --help): fetch and convert bring clips in; \
+segment, distances and graph build the motion graph; synthesize walks it (or follows a path); \
+metrics, render, viewer and overview show what came out; info summarises any file mgpipe reads \
+or writes.
+
+Bad input prints one line, ERROR <file>:<line>: <expected>, <found> (or ERROR <option>: …), \
+exits 2 and leaves no partial output; Ctrl-C exits 130, also leaving nothing half-written. \
+Anything else is a bug: ERROR mgpipe <command>: unexpected …, exit 1 (MGPIPE_DEBUG=1 shows the \
+traceback)."""
+#: The command's help: what it does and its commands in pipeline order, for a user (paragraphs
+#: wrapped here: argparse would run them together).
+DESCRIPTION = "\n\n".join(textwrap.fill(par, 78) for par in _DESCRIPTION.split("\n\n"))
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = Parser(prog="mgpipe", description=__doc__)
+    parser = Parser(
+        prog="mgpipe", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--version", action="version", version=f"mgpipe {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for mod in sorted(info.name for info in pkgutil.iter_modules(commands.__path__)):
+    for mod in commands.MODULES:
         importlib.import_module(f"{commands.__name__}.{mod}").register(sub)
     parser.commands = sub.choices  # type: ignore[attr-defined]  (name → subcommand parser)
     return parser

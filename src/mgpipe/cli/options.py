@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import math
 import re
+from pathlib import Path
 
 from ..core.checks import SEED_LIMIT
 
@@ -80,3 +81,14 @@ def seed(text: str) -> int:
             f"expected an integer 0 ≤ seed < 2**63 ({SEED_LIMIT}), found {text!r}"
         )
     return int(s)
+
+
+def follow_file(arg: str | None) -> list[str]:
+    """The ``--follow`` argument as an input file when it names one (never to be overwritten);
+    inline JSON and shapes are not files (and a long inline polyline is no file name to test)."""
+    if arg is None or arg.lstrip().startswith("{"):
+        return []
+    try:
+        return [arg] if Path(arg).is_file() else []
+    except OSError:  # a name too long for the file system names no file
+        return []

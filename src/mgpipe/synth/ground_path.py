@@ -206,11 +206,24 @@ def path_from_spec(spec: Any, source: str = "<path>") -> GroundPath:
     return GroundPath(resample(v, length, loop), length, loop, norm)
 
 
+_INLINE = "<inline>"  # where an inline spec's errors are; shown as the parameter ``follow``
+
+
 def load_path(arg: str) -> GroundPath:
-    """``--follow`` argument: a JSON file, inline JSON (``{…}``) or ``SHAPE:SIZE[:LENGTH]``."""
+    """``--follow`` argument: a JSON file, inline JSON (``{…}``) or ``SHAPE:SIZE[:LENGTH]``. An
+    inline spec's error names the parameter ``follow`` (the CLI shows it as ``--follow``)."""
+    try:
+        return _load_path(arg)
+    except InputError as err:
+        if err.file != _INLINE:
+            raise
+        raise InputError.of_param("follow", err.expected, err.found) from None
+
+
+def _load_path(arg: str) -> GroundPath:
     text = arg.strip()
     if text.startswith("{"):
-        source = "<--follow>"
+        source = _INLINE
     else:
         m = SHAPE_ARG.fullmatch(text)
         if m and not Path(text).is_file():
@@ -222,9 +235,9 @@ def load_path(arg: str) -> GroundPath:
                     spec[key] = float(raw)
                 except ValueError:
                     raise InputError(
-                        "<--follow>", None, f"expected {key} in metres after ':'", f"found {raw!r}"
+                        _INLINE, None, f"expected {key} in metres after ':'", f"found {raw!r}"
                     ) from None
-            return path_from_spec(spec, "<--follow>")
+            return path_from_spec(spec, _INLINE)
         source = text
         try:
             text = Path(text).read_text(encoding="utf-8")

@@ -272,12 +272,15 @@ def folder_datasets(folder: str, name_re: re.Pattern[str]) -> dict[str, Path]:
     return out
 
 
-def rule_free_names(names: Iterable[str], rule_names: Container[str]) -> list[str]:
-    """Dataset names, each also a target rule's: refuse those the workflow's rules already use."""
+def rule_free_names(
+    names: Iterable[str], rule_names: Container[str], kind: str = "dataset"
+) -> list[str]:
+    """Dataset (or path) names, each also a target rule's: refuse those the workflow's rules
+    already use (another rule, a dataset's target)."""
     names = list(names)
     for name in names:
         if name in rule_names:
-            raise InputError(f"dataset '{name}'", None, "the name is a rule's name; rename it")
+            raise InputError(f"{kind} '{name}'", None, "the name is a rule's name; rename it")
     return names
 
 

@@ -51,6 +51,15 @@ def path_spec(paths: Mapping[str, Any], name: str, size: Any = None) -> tuple[st
     return json.dumps(spec, sort_keys=True, separators=(",", ":")), frames
 
 
+def write_follow_file(out: str, spec: str, log: str | None = None) -> None:
+    """The ``--follow`` JSON of a path as a file: jobs read the path from it, so a polyline of
+    any size passes (inline, a long one is refused as a file name or by the kernel's limit on
+    one argument)."""
+    write_text(out, spec + "\n")
+    if log is not None:
+        write_text(log, f"wrote {out} ({len(spec) + 1} bytes)\n")
+
+
 def check_paths(config: Mapping[str, Any]) -> None:
     """Every configured path must be a valid spec (the same check as ``--follow``)."""
     for name in config.get("paths", {}):

@@ -6,12 +6,19 @@ import argparse
 from pathlib import Path
 
 from ...io.amc import write_amc
-from ...io.store import convert, describe, read_clip
+from ...io.store import convert, read_clip
 from ..options import positive
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser("convert", help="one ASF/AMC clip → HDF5")
+    parser = sub.add_parser(
+        "convert",
+        help="one ASF/AMC clip → HDF5",
+        description="Read a clip (its skeleton and motion), compute its joint positions once and "
+        "store everything the later stages need in one HDF5 file. A motion that does not fit "
+        "the skeleton (another skeleton's AMC: dof counts, value ranges, feet under or over the "
+        "ground) is refused, naming the measure.",
+    )
     parser.add_argument("asf", help="skeleton (.asf)")
     parser.add_argument("amc", help="motion (.amc)")
     parser.add_argument("-o", "--output", required=True, help="clip HDF5 to write")
@@ -40,17 +47,22 @@ def register(sub: argparse._SubParsersAction) -> None:
         io=lambda a: ([a.asf, a.amc] + ([a.retarget] if a.retarget else []), {"-o": a.output}, ()),
     )
 
-    parser = sub.add_parser("export", help="clip HDF5 → AMC (exact round trip) or BVH")
-    parser.add_argument("clip", help="clip HDF5")
-    parser.add_argument("-o", "--output", required=True)
+    parser = sub.add_parser(
+        "export",
+        help="clip HDF5 → AMC (value-exact round trip) or BVH",
+        description="Write a clip back as AMC (the source AMC's values, each number the same "
+        "float, though not always spelt the same: 1e-014 becomes 1e-14) or as BVH.",
+    )
+    parser.add_argument("clip", help="clip HDF5 (from 'mgpipe convert')")
     parser.add_argument(
-        "--format", choices=["amc", "bvh"], help="default: from the output's extension"
+        "-o", "--output", required=True, help="the AMC or BVH file to write (.amc or .bvh)"
+    )
+    parser.add_argument(
+        "--format",
+        choices=["amc", "bvh"],
+        help="default: from the output's extension (.bvh → bvh, else amc)",
     )
     parser.set_defaults(func=_export, io=lambda a: ([a.clip], {"-o": a.output}, ()))
-
-    parser = sub.add_parser("info", help="summarise an mgpipe HDF5 file")
-    parser.add_argument("file")
-    parser.set_defaults(func=_info)
 
 
 def _convert(args: argparse.Namespace) -> int:
@@ -77,9 +89,4 @@ def _export(args: argparse.Namespace) -> int:
         write_bvh(
             args.output, clip.skeleton, clip.root_translation, clip.local_rotations, fps=clip.fps
         )
-    return 0
-
-
-def _info(args: argparse.Namespace) -> int:
-    print(describe(args.file))
     return 0

@@ -7,15 +7,14 @@ import os
 import sys
 from pathlib import Path
 
-from ..options import positive
+from ..options import follow_file, positive
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
         "render",
         help="figures (PNG) and an animation (GIF) of a graph and its synthesized motion",
-        description="Write distances.png, graph.png, trajectory.png, transitions.png and "
-        "clips.png into --plots-dir, and the animation to --gif "
+        description=f"Write {_figure_names()} into --plots-dir, and the animation to --gif "
         "(plus an .mp4 beside it when ffmpeg is on PATH).",
     )
     parser.add_argument("--segments", required=True, help="segments.h5 (holds the ASF text)")
@@ -51,6 +50,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=_run, io=_io)
 
 
+def _figure_names() -> str:
+    """'distances.png, graph.png, … and contacts.png': the figure registry's, in drawing order."""
+    from ...viz.registry import REGISTRY
+
+    names = [f"{f.name}.png" for f in REGISTRY]
+    return ", ".join(names[:-1]) + f" and {names[-1]}"
+
+
 def _mp4(args: argparse.Namespace) -> str | None:
     """The MP4 to write: --mp4, else the GIF's name with .mp4 when ffmpeg exists."""
     import shutil
@@ -71,8 +78,7 @@ def _io(args: argparse.Namespace) -> tuple[list, dict, tuple]:
     for name in FIGURES:
         outputs[f"--plots-dir's {name}.png"] = str(Path(args.plots_dir) / f"{name}.png")
     outputs.update({"--gif": args.gif, "--mp4": _mp4(args)})
-    follow = [args.follow] if args.follow is not None and Path(args.follow).is_file() else []
-    return inputs + [args.path] + follow, outputs, ("--plots-dir",)
+    return inputs + [args.path] + follow_file(args.follow), outputs, ("--plots-dir",)
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -5,11 +5,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ...core.errors import InputError
 from ...motion.blend import DEFAULT_TRANSITION, TRANSITIONS
 from ...synth.footskate.params import DEFAULT_FOOT_CLEANUP, FOOT_CLEANUP
 from ...synth.walk import MAX_FRAMES
-from ..options import SEED_HELP, integer, non_negative, positive, seed
+from ..options import SEED_HELP, follow_file, integer, non_negative, positive, seed
+
+#: Output length without --frames: the workflow's default (synthesis.frames: 20 s at 120 fps).
+DEFAULT_FRAMES = 2400
+#: The path search's defaults (``synth.follow.FollowParams``; tests/test_cli_help.py checks they
+#: agree), shown in the help without importing the search.
+FOLLOW_DEFAULTS = {"horizon": 3.0, "commit": 1.0, "transition_cost": 0.01, "tolerance": 0.5}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,8 +31,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         type=integer(1, MAX_FRAMES, "a frame count"),
         default=None,
-        help=f"output length N in frames, 1 ≤ N ≤ {MAX_FRAMES:,} (synth.walk.MAX_FRAMES); "
-        "with --follow a cap (by default the motion ends with the path)",
+        help=f"output length N in frames, 1 ≤ N ≤ {MAX_FRAMES:,} (default {DEFAULT_FRAMES}: 20 s "
+        "at 120 fps); with --follow a cap (default: the motion ends with the path)",
     )
     parser.add_argument("--seed", type=seed, default=0, help=SEED_HELP + "; --follow draws nothing")
     parser.add_argument(
@@ -78,11 +83,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         ("--transition-cost", non_negative, "cost of one blended transition, m²·s (0: free)"),
         ("--tolerance", positive, "metres: warn when the 95th percentile deviation exceeds it"),
     ):
-        group.add_argument(flag, type=kind, default=None, help=f"{text} (default: docs/follow.md)")
+        default = FOLLOW_DEFAULTS[flag[2:].replace("-", "_")]
+        group.add_argument(flag, type=kind, default=None, help=f"{text} (default {default:g})")
     parser.set_defaults(
         func=_synthesize,
         io=lambda a: (
-            [a.graph, a.segments, *_path_file(a.follow)],
+            [a.graph, a.segments, *follow_file(a.follow)],
             {"-o": a.output, "--path": a.path},
             (),
         ),
@@ -114,16 +120,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(
         func=_metrics,
         io=lambda a: (
-            [a.motion, a.asf, *a.sources, a.path, *_path_file(a.follow)],
+            [a.motion, a.asf, *a.sources, a.path, *follow_file(a.follow)],
             {"--json": a.json},
             (),
         ),
     )
-
-
-def _path_file(follow: str | None) -> list[str]:
-    """The --follow argument when it names a file (an input, never to be overwritten)."""
-    return [follow] if follow is not None and Path(follow).is_file() else []
 
 
 def _summary(fn) -> str:
@@ -141,9 +142,7 @@ def _synthesize(args: argparse.Namespace) -> int:
     if args.follow is not None:
         return _follow(args, fmt)
     if args.n_frames is None:
-        raise InputError.of_option(
-            "--frames", "expected --frames N (or --follow PATH)", "found neither"
-        )
+        args.n_frames = DEFAULT_FRAMES
     seg = read_segments(args.segments)
     graph = load_graph(args.graph, seg)
 
@@ -232,8 +231,9 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
     m = follow_metrics(
         path, synth.root_translation[:, [0, 2]] * seg.meters_per_unit, seg.fps, stats.source_speed
     )
+    finished = bool(m["finished"] or stats.finished)
     print(
-        f"followed {m['progress_m']:.1f} of {path.length:.1f} m in {m['seconds']:.1f} s: "
+        f"{_followed(m, path.length, finished, args.n_frames)}: "
         f"deviation mean {m['deviation_mean_m']:.3f} m, p95 {m['deviation_p95_m']:.3f} m, "
         f"max {m['deviation_max_m']:.3f} m; planned in {took:.2f} s "
         f"({stats.searches} searches, {stats.candidates} candidate steps, "
@@ -246,13 +246,26 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
             f"worst {m['deviation_max_m']:.2f} m (the best motion found is written)",
             file=sys.stderr,
         )
-    if not (m["finished"] or stats.finished) and args.n_frames is None:
+    if not finished and args.n_frames is None:
         print(
             f"WARNING {args.output}: the path is not finished: {m['progress_m']:.1f} of "
             f"{path.length:.1f} m in {m['seconds']:.1f} s (the frame cap without --frames)",
             file=sys.stderr,
         )
     return 0
+
+
+def _followed(m: dict, length: float, finished: bool, cap: int | None) -> str:
+    """How far the motion went, in words that say whether that was the plan: the whole path,
+    or the part the --frames cap asked for."""
+    if finished:
+        return f"followed the whole path ({length:.1f} m) in {m['seconds']:.1f} s"
+    if cap is not None:
+        return (
+            f"followed the first {m['progress_m']:.1f} m of the {length:.1f} m path in "
+            f"{m['seconds']:.1f} s, as long as --frames {cap} asked"
+        )
+    return f"followed {m['progress_m']:.1f} of {length:.1f} m in {m['seconds']:.1f} s"
 
 
 def _metrics(args: argparse.Namespace) -> int:
