@@ -142,5 +142,7 @@ def test_existing_output_survives_failure(tmp_path, tiny_asf, tiny_amc):
     assert out.read_bytes() == before
 
 
-def test_info_rejects_non_hdf5(tmp_path, tiny_amc):
-    assert main(["info", str(tiny_amc)]) == 2
+def test_info_rejects_a_file_mgpipe_does_not_read(tmp_path):
+    other = tmp_path / "notes.md"
+    other.write_text("# notes\n")
+    assert main(["info", str(other)]) == 2

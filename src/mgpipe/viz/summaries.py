@@ -277,5 +277,5 @@ def _path_table(p: Path) -> str:
     ]
     if len(subjects) > 1 or mirrored:
         parts.append(f"  subjects {', '.join(sorted(subjects))}; {mirrored} mirrored segments")
-    parts.append(f"  {_plural(cleaned, 'frame')} with a foot pinned by the cleanup")
+    parts.append(f"  {_plural(cleaned, 'frame')} rewritten by the foot cleanup")
     return "\n".join(parts)
