@@ -80,9 +80,9 @@ def test_follow_defaults_shown_are_the_search_defaults():
 
 def test_frames_default_is_the_workflows():
     """``--frames`` is optional and its default is the config's ``synthesis.frames``."""
-    from mgpipe.cli.commands.synthesize import DEFAULT_FRAMES
     from conftest import REPO
 
+    from mgpipe.cli.commands.synthesize import DEFAULT_FRAMES
     from mgpipe.workflow.config import load_schema
 
     schema = load_schema(REPO / "workflow" / "schemas" / "config.schema.yaml")

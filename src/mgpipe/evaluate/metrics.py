@@ -57,7 +57,7 @@ from ..motion.contacts import DEFAULT_RULE, clip_contacts, contact_points, walk_
 from ..motion.kinematics import Rig, forward_kinematics, motion_to_pose
 from ..motion.mirror import MIRROR_SUFFIX
 from ..motion.rotations import root_facing
-from .standard import format_standard, standard_metrics
+from .standard import format_standard, number_text, standard_metrics
 
 FEET = ("lfoot", "rfoot")
 CONTACT_MARGIN_M = 0.02
@@ -417,19 +417,17 @@ def format_report(report: dict[str, Any]) -> str:
         cells = []
         for key, _, fmt in _COLUMNS:
             value = row.get(key)
-            if value is None or (isinstance(value, float) and not np.isfinite(value)):
+            if not _finite(value):
                 cells.append(f"{'-':>11}")
             else:
                 value = value * 1000 if key == "root_step_max" else value
-                cells.append(f"{fmt.format(int(value) if fmt == '{:d}' else value):>11}")
+                cells.append(f"{number_text(fmt, int(value) if fmt == '{:d}' else value):>11}")
         lines.append(row["name"].ljust(width) + "".join(cells))
     for ratios, label in (("ratios", "output/worst source"), ("ratios_median", "output/median")):
         if ratios in report:
             cells = [
-                f"{report[ratios][key]:>11.2f}"
-                if np.isfinite(report[ratios].get(key, np.nan))
-                else f"{'':>11}"
-                for key, _, _ in _COLUMNS
+                f"{number_text('{:.2f}', value):>11}" if _finite(value) else f"{'':>11}"
+                for value in (report[ratios].get(key) for key, _, _ in _COLUMNS)
             ]
             lines.append(label.ljust(width) + "".join(cells))
     if "turn_balance" in report:
@@ -453,6 +451,11 @@ def format_report(report: dict[str, Any]) -> str:
         "skating m/s; contact: " + report["contact_rule"]
     )
     return "\n".join(lines)
+
+
+def _finite(value: Any) -> bool:
+    """A figure to print: not missing (None in a metrics.json read back) and not NaN."""
+    return value is not None and bool(np.isfinite(value))
 
 
 def _plain(v: Any) -> Any:

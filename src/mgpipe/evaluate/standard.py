@@ -177,11 +177,20 @@ _COLS = (
 )
 
 
+def number_text(fmt: str, value: Any) -> str:
+    """``fmt`` of ``value``, never a negative zero (``-0``, ``-0.00``: a rounded tiny number)."""
+    text = fmt.format(value)
+    return text[1:] if text.startswith("-") and not text.strip("-0.") else text
+
+
 def format_standard(rep: dict[str, Any]) -> str:
     """The headline block of the metrics report (empty without figures)."""
     if not rep:
         return ""
-    cell = lambda v, f: f"{'-':>10}" if v is None or not np.isfinite(v) else f"{f.format(v):>10}"  # noqa: E731
+
+    def cell(v: Any, f: str) -> str:
+        return f"{'-':>10}" if v is None or not np.isfinite(v) else f"{number_text(f, v):>10}"
+
     lines = ["motion".ljust(16) + "".join(f"{h:>10}" for _, h, _ in _COLS)]
     for key, label in _ROWS:
         lines.append(label.ljust(16) + "".join(cell(rep[key].get(k), f) for k, _, f in _COLS))
