@@ -3,6 +3,7 @@ shared)."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -146,3 +147,23 @@ def test_info_rejects_a_file_mgpipe_does_not_read(tmp_path):
     other = tmp_path / "notes.md"
     other.write_text("# notes\n")
     assert main(["info", str(other)]) == 2
+
+
+@pytest.mark.parametrize("root_y, where", [("-30", "under"), ("40", "over")])
+def test_convert_refuses_a_motion_that_does_not_fit_its_skeleton(tmp_path, tiny_asf, root_y, where):
+    """Issue 22 #6: an AMC whose feet stay far under or over the ground (another skeleton's, or
+    another unit) is refused, naming the clip and the measure; dof counts were checked before."""
+    amc = tmp_path / "other.amc"
+    text = (FIXTURES / "tiny.amc").read_text()
+    amc.write_text(re.sub(r"(?m)^root (\S+) 17 ", rf"root \1 {root_y} ", text))
+    out = tmp_path / "o.h5"
+    r = subprocess.run(
+        [sys.executable, "-m", "mgpipe", "convert", str(tiny_asf), str(amc), "-o", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2, r.stderr
+    (line,) = r.stderr.strip().splitlines()
+    assert line.startswith(f"ERROR {amc}: expected a motion that fits tiny.asf"), line
+    assert "lowest joint" in line and f"{where} the ground in 95% of frames" in line
+    assert not out.exists()

@@ -16,6 +16,7 @@ from ..core.checks import check_positive
 from ..core.clip import Clip
 from ..core.errors import InputError
 from ..core.skeleton import Motion, Skeleton
+from ..motion.contacts import ground_misfit
 from ..motion.kinematics import Rig, forward_kinematics, motion_to_pose
 from ..motion.retarget import plan_retarget, retarget_motion
 from .amc import parse_amc
@@ -76,11 +77,14 @@ def write_clip(
     subject: str | None = None,
     recorded_on: Skeleton | None = None,
     root_scale: float = 1.0,
+    check_fit: bool = False,
 ) -> None:
     """Compute FK once and store the clip with its raw channels and the skeleton (atomically).
 
     ``recorded_on``: the ASF the AMC was captured on when ``motion`` was retargeted onto
-    ``skeleton`` (``mgpipe.motion.retarget``); default ``skeleton`` itself.
+    ``skeleton`` (``mgpipe.motion.retarget``); default ``skeleton`` itself. ``check_fit``
+    (``convert``): refuse a motion whose feet stay far from the ground, the one sign of another
+    skeleton's AMC that survives matching bone names and dof counts.
     """
     fps = check_positive(fps, "fps")
     recorded_on = recorded_on or skeleton
@@ -109,6 +113,16 @@ def write_clip(
             f"found {'an overflow' if not np.isfinite(positions[bad]).all() else 'one beyond'} "
             f"at frame {int(motion.frame_numbers[bad])} (bone lengths or translations too large)",
         )
+    if check_fit:
+        misfit = ground_misfit(positions * skeleton.meters_per_unit)
+        if misfit is not None:
+            raise InputError(
+                motion.path or "<amc>",
+                None,
+                f"expected a motion that fits {Path(skeleton.path).name} (feet near the ground; "
+                "is this the AMC of another skeleton?)",
+                misfit,
+            )
     with write_h5(path) as h5:
         attrs = h5.attrs
         attrs["format"] = CLIP_FORMAT
@@ -166,7 +180,7 @@ def convert(
     motion = parse_amc(amc, skel)
     try:
         if retarget is None:
-            write_clip(out, skel, motion, fps=fps, name=name, subject=subject)
+            write_clip(out, skel, motion, fps=fps, name=name, subject=subject, check_fit=True)
             return
         target = parse_asf(retarget)
         plan = plan_retarget(skel, target)

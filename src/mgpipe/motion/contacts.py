@@ -287,3 +287,24 @@ def chunk_contacts(
     if n <= 0:
         return np.zeros((0,) + labels.shape[1:], dtype=bool)
     return walk_contacts(labels, row_start[near], row_stop[near], output_start[near] - start, n)
+
+
+#: A clip whose lowest joint stays this far under (or over) the ground (y = 0, metres) in 95% of
+#: its frames does not fit its skeleton: the AMC of another skeleton played on this ASF, or a
+#: wrong unit. Every clip of the shared CMU, walker and dance sets stays within -0.07 … 0.41 m.
+GROUND_UNDER_M = -0.10
+GROUND_OVER_M = 0.5
+
+
+def ground_misfit(positions_m: np.ndarray) -> str | None:
+    """What says a motion does not fit its skeleton, or None: the lowest joint of each frame
+    (``positions_m``: F×J×3, y up, metres) far under or over the ground through the clip."""
+    if positions_m.size == 0:
+        return None
+    low = positions_m[:, :, 1].min(axis=1)
+    high, below = np.percentile(low, [95.0, 5.0])
+    if high < GROUND_UNDER_M:
+        return f"found the lowest joint {-high:.2f} m or more under the ground in 95% of frames"
+    if below > GROUND_OVER_M:
+        return f"found the lowest joint {below:.2f} m or more over the ground in 95% of frames"
+    return None

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from ...core.words import plural
 from ...graph.segments import write_segments
 from ..options import integer
 
@@ -38,7 +39,7 @@ def _run(args: argparse.Namespace) -> int:
     seg = write_segments(args.output, args.clips, args.length, args.blend, mirror=args.mirror)
     mirrored = int(seg.clip_mirrored.sum())
     print(
-        f"{seg.n} segments from {len(seg.clip_names)} clips"
+        f"{plural(seg.n, 'segment')} from {plural(len(seg.clip_names), 'clip')}"
         f"{f' ({mirrored} mirrored)' if mirrored else ''} (L={seg.length}, Nb={seg.blend})"
     )
     return 0

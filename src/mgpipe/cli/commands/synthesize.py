@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ...core.words import plural
 from ...motion.blend import DEFAULT_TRANSITION, TRANSITIONS
 from ...synth.footskate.params import DEFAULT_FOOT_CLEANUP, FOOT_CLEANUP
 from ...synth.walk import MAX_FRAMES
@@ -168,9 +169,9 @@ def _synthesize(args: argparse.Namespace) -> int:
         transition=args.transition,
     )
     print(
-        f"{args.output}: {w.n_frames} frames ({w.n_frames / seg.fps:.1f} s), {w.segments} "
-        f"segments, {w.transitions} transitions, {len(w.clips)} clips, {w.cleaned} frames "
-        "cleaned (feet pinned)"
+        f"{args.output}: {w.n_frames} frames ({w.n_frames / seg.fps:.1f} s), "
+        f"{plural(w.segments, 'segment')}, {plural(w.transitions, 'transition')}, "
+        f"{plural(len(w.clips), 'clip')}, {w.cleaned} frames cleaned (feet pinned)"
     )
     return 0
 
@@ -224,8 +225,9 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
     used = walk.output_start < walk.n_frames
     print(
         f"{args.output}: {walk.n_frames} frames ({walk.n_frames / seg.fps:.1f} s), "
-        f"{int(used.sum())} segments, {int(walk.transition[used].sum())} transitions, "
-        f"{len({int(seg.seg_clip[i]) for i in walk.nodes[used]})} clips, "
+        f"{plural(int(used.sum()), 'segment')}, "
+        f"{plural(int(walk.transition[used].sum()), 'transition')}, "
+        f"{plural(len({int(seg.seg_clip[i]) for i in walk.nodes[used]}), 'clip')}, "
         f"{synth.cleanup.frames if synth.cleanup is not None else 0} frames cleaned (feet pinned)"
     )
     m = follow_metrics(

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.lines import Line2D
 
+from ....core.words import plural
 from ....evaluate.metrics import root_speed
 from ....synth.ground_path import track
 from ..canvas import FIGSIZE, clip_colors, colored_path, new_figure, save_figure, top_axes, top_view
@@ -97,7 +98,7 @@ def plot_clips(inp: RenderInputs, out: str | os.PathLike) -> Path:
     ax.legend(handles=handles, fontsize=8, loc="best", framealpha=0.85)
     top_axes(ax)
     ax.set_title(
-        f"Source clips' root paths — dataset {inp.dataset}\n{len(seg.clip_names)} clips, "
+        f"Source clips' root paths — dataset {inp.dataset}\n{plural(len(seg.clip_names), 'clip')}, "
         f"{seg.positions.shape[0] / seg.fps:.0f} s in all",
         fontsize=11,
     )
