@@ -1,6 +1,7 @@
 # mgpipe workflow configuration. Every key is described in workflow/schemas/config.schema.yaml;
 # override any of them on the command line, e.g. --config synthesis='{seed: 3}', or give a whole
-# other file with --configfile (it replaces this one; unset keys take the schema's defaults).
+# other file with --configfile (it extends this one: its keys add to or override these; unset
+# keys take the schema's defaults).
 # Relative paths resolve against the working directory (the repository, or snakemake -d DIR).
 
 # Datasets: name → local files {asf, amc: [paths or globs]} or a CMU subject {cmu: {subject, trials}}.
@@ -82,8 +83,9 @@ studies:
 # Path following (docs/follow.md): name → a path on the ground in metres (x right, z forward):
 # {points: [[x, z], …], loop: false} or {shape: line|circle|figure8|zigzag, size, length}, and
 # optionally frames (a cap; by default the motion ends when the path is done).
-# `snakemake -c2 results/walk/paths/figure8.amc` (or: paths) also writes path.tsv, metrics.json
-# and the figures under results/walk/paths/figure8/.
+# `snakemake -c2 figure8` (a target per path; or: paths, every path) follows it on every dataset
+# and writes results/{ds}/paths/figure8.amc, and under results/{ds}/paths/figure8/ its path.tsv,
+# metrics.json, figures, animation and viewer; results/walk/paths/figure8.amc is the motion alone.
 paths:
   figure8: {shape: figure8, size: 3, length: 400, frames: 7200}  # two 3 m circles, 60 s
   line: {shape: line, size: 40}

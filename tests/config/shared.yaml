@@ -1,6 +1,7 @@
 # The datasets that live beside the repository in ../shared/data (not shipped: their licences
 # are unknown or they are large), for tests, benchmarks and studies that need them:
-#   snakemake -c2 --configfile tests/config/shared.yaml results/walker_fwd3.amc
+#   snakemake -c2 results/walker_fwd3.amc --configfile tests/config/shared.yaml
+# (targets before --configfile: it takes every word after it as a file)
 # Given with --configfile it extends config.yaml (when run in the repository: snakemake reads
 # both); it names the embedded walk too, so it also works alone (snakemake -d DIR).
 datasets:
