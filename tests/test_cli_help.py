@@ -24,6 +24,7 @@ PIPELINE = [
     "metrics",
     "render",
     "viewer",
+    "overview",
     "info",
 ]
 

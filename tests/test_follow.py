@@ -327,3 +327,16 @@ def test_render_draws_the_path_under_the_trajectory_and_on_the_ground(walk16, tm
     render_animation(inp, tmp_path / "path.gif", seconds=3.0)
     assert band(tmp_path / "path.png") > band(tmp_path / "plain.png") + 1000
     assert purple(tmp_path / "plain.gif") == 0 and purple(tmp_path / "path.gif") > 500
+
+
+def test_the_log_says_when_the_frame_cap_ended_the_path_as_asked():
+    """Issue 22 #4: 'followed 61.4 of 400.0 m in 60.0 s' read as a failure when --frames capped
+    it; the log says the cap asked for it."""
+    from mgpipe.cli.commands.synthesize import _followed
+
+    m = {"progress_m": 61.4, "seconds": 60.0}
+    assert _followed(m, 400.0, False, 7200) == (
+        "followed the first 61.4 m of the 400.0 m path in 60.0 s, as long as --frames 7200 asked"
+    )
+    assert _followed(m, 61.4, True, None) == "followed the whole path (61.4 m) in 60.0 s"
+    assert _followed(m, 400.0, False, None) == "followed 61.4 of 400.0 m in 60.0 s"

@@ -153,6 +153,33 @@ def test_a_path_target_writes_motion_walk_and_metrics(followed: Path) -> None:
     assert "w: path line" in (out / "line/viewer.html").read_text(encoding="utf-8")[:20000]
 
 
+def test_a_path_name_is_a_target_for_its_whole_set(followed: Path) -> None:
+    """Issue 22 #4: ``snakemake -c2 arc`` makes the path's motion, walk, metrics, figures,
+    animation and viewer on every dataset, not the motion alone."""
+    jobs = planned(followed, "arc")
+    assert jobs == {
+        "arc": 1,
+        "follow_file": 1,
+        "follow": 1,
+        "follow_metrics": 1,
+        "follow_render": 1,
+        "follow_viewer": 1,
+    }, jobs
+
+
+def test_a_long_polyline_reaches_its_job_as_a_file(followed: Path) -> None:
+    """Issue 22 #5: 145 points (about 3 kB of JSON) were passed inline and failed as a file name
+    (ENAMETOOLONG); the path is now a file the job reads, so any size works."""
+    points = [[0.0001 * k, round(4.0 * k / 144, 6) + 1e-6] for k in range(145)]
+    poly = json.dumps({"poly": {"points": points}}).replace('"', "")
+    assert len(poly) > 2000
+    snakemake(followed, "results/w/paths/poly.amc", "--config", f"paths={poly}")
+    follow = followed / "results/w/paths/poly/follow.json"
+    assert json.loads(follow.read_text())["points"][-1] == points[-1]
+    log = (followed / "logs/w/paths/poly/follow.log").read_text()
+    assert "followed the whole path (4.0 m)" in log, log
+
+
 def test_search_settings_rerun_only_the_following(followed: Path) -> None:
     targets = ["results/w/paths/line.amc", "results/w/paths/line/metrics.json"]
     assert planned(followed, *targets) == {}

@@ -31,3 +31,34 @@ rule viewer:
     shell:
         f"{MGPIPE} viewer --segments={{input.segments:q}} --amc={{input.amc:q}}"
         " --path={input.path:q} -o {output:q} {params.args} > {log:q} 2>&1"
+
+
+rule overview:
+    """A small page that plays the motion inside the single-file report (which drops the
+    viewer and the GIF: over the 2 MB a data URL may have), with the metrics and graph tables."""
+    input:
+        segments="results/{ds}/segments.h5",
+        amc="results/{ds}.amc",
+        path="results/{ds}/path.tsv",
+        metrics="results/{ds}/metrics.json",
+        summary="results/{ds}/graph.json",
+    output:
+        report(
+            "results/{ds}/overview.html",
+            caption="../report/overview.rst",
+            category="{ds}",
+            subcategory="motion",
+        ),
+    log:
+        "logs/{ds}/overview.log",
+    benchmark:
+        "logs/{ds}/overview.benchmark.tsv"
+    conda:
+        "../envs/mgpipe.yaml"
+    params:
+        args=lambda w: opts(title=w.ds),
+        code=stage_hash("overview"),
+    shell:
+        f"{MGPIPE} overview --segments={{input.segments:q}} --amc={{input.amc:q}}"
+        " --path={input.path:q} --metrics={input.metrics:q}"
+        " --graph-summary={input.summary:q} -o {output:q} {params.args} > {log:q} 2>&1"

@@ -64,7 +64,7 @@ _DESCRIPTION = """\
 Motion graphs from ASF/AMC motion capture: clips in, a graph of their segments, endless new \
 motion out. The commands, in pipeline order (each has --help): fetch and convert bring clips in; \
 segment, distances and graph build the motion graph; synthesize walks it (or follows a path); \
-metrics, render and viewer show what came out; info summarises any file mgpipe reads \
+metrics, render, viewer and overview show what came out; info summarises any file mgpipe reads \
 or writes.
 
 Bad input prints one line, ERROR <file>:<line>: <expected>, <found> (or ERROR <option>: …), \

@@ -24,6 +24,7 @@ def dataset_targets(names: Iterable[str]) -> list[str]:
         out += [f"results/{ds}.amc"]
         out += [f"results/{ds}/{f}" for f in ("path.tsv", "graph.graphml", "graph.json")]
         out += [f"results/{ds}/metrics.json", f"results/{ds}/viewer.html"]
+        out += [f"results/{ds}/overview.html"]
         out += render_targets(ds)
     return out
 
