@@ -340,3 +340,12 @@ def test_the_log_says_when_the_frame_cap_ended_the_path_as_asked():
     )
     assert _followed(m, 61.4, True, None) == "followed the whole path (61.4 m) in 60.0 s"
     assert _followed(m, 400.0, False, None) == "followed 61.4 of 400.0 m in 60.0 s"
+
+
+@pytest.mark.parametrize("arg", ['{"shape": "blob"}', "circle:abc"])
+def test_an_inline_path_error_names_the_option_as_every_error_does(built, tmp_path, capsys, arg):
+    """Issue 22 #12: errors named options two ways (``ERROR <--follow>:``, ``ERROR --frames:``)."""
+    argv = [str(built / "graph.graphml"), str(built / "segments.h5"), "-o", str(tmp_path / "o.amc")]
+    assert main(["synthesize", *argv, "--follow", arg]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith("ERROR --follow: expected "), line

@@ -598,6 +598,9 @@ def test_report_is_self_contained_with_parameters(built: Path) -> None:
     html = (built / "results/report.html").read_text(errors="replace")
     assert "graph.json" in html and "metrics.json" in html
     assert "Nb = 10" in html or "Nb = 10 frames" in html  # the run's parameters, from the config
+    assert "contact-aware no" in html and "mirrored clips no" in html and "prune yes" in html
+    assert "prune True" not in html  # yes/no, not Python's True
+    assert "overview.html" in html  # the motion that plays inside the report (issue 22 #3)
     assert not re.search(r'src="(?!data:)[^"]+\.(png|gif)"', html)  # embedded, not linked
 
 
