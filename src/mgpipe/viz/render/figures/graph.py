@@ -80,7 +80,7 @@ def plot_graph(inp: RenderInputs, out: str | os.PathLike) -> Path:
     ax.set_yticks(
         np.arange(0, n_clips, step),
         [seg.clip_names[k] for k in range(0, n_clips, step)],
-        fontsize=9 if n_clips <= 12 else 6,
+        fontsize=9 if n_clips <= 12 else 8,  # at most 40 labels: 8 pt still fits a row
     )
     ax.set_xlabel("segment start time within its clip (s)")
     ax.set_ylabel("source clip (one row per clip)")
@@ -205,7 +205,13 @@ def _legend_handles(inp: RenderInputs, colors, same, taken, visited) -> list:
         ),
         Line2D([], [], color="#6a3d9a", lw=1, label=f"transition across clips ({n_x})"),
         Line2D(
-            [], [], color="black", lw=1.5, label=f"transition taken by the walk ({taken.shape[0]})"
+            [],
+            [],
+            color="black",
+            lw=1.5,
+            # the walk's count (as path.tsv and the logs say it), then the distinct edges drawn
+            label=f"transitions taken by the walk ({int(inp.path.transition[1:].sum())}; "
+            f"{taken.shape[0]} distinct)",
         ),
         Line2D([], [], **dot, label=f"node visited by the walk ({visited.size})"),
         Line2D([], [], **cross, label=f"removed: not in largest SCC ({inp.removed.size})"),
