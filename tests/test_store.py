@@ -86,6 +86,7 @@ def test_convert_is_deterministic(tmp_path, tiny_asf, tiny_amc):
 def test_cli_convert_export_info(tmp_path, tiny_asf, tiny_amc, capsys):
     h5 = tmp_path / "c.h5"
     assert main(["convert", str(tiny_asf), str(tiny_amc), "-o", str(h5)]) == 0
+    assert capsys.readouterr().out == f"wrote {h5}: 3 frames (0.0 s at 120 fps), 4 joints\n"
     assert main(["export", str(h5), "-o", str(tmp_path / "c.amc")]) == 0
     skel = parse_asf(tiny_asf)
     np.testing.assert_allclose(

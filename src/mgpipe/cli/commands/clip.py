@@ -75,6 +75,12 @@ def _convert(args: argparse.Namespace) -> int:
         retarget=args.retarget,
         subject=args.subject,
     )
+    import h5py
+
+    with h5py.File(args.output, "r") as h5:  # what was written, said once (convert is quiet)
+        n, fps = int(h5.attrs["n_frames"]), float(h5.attrs["fps"])
+        joints = int(h5["joint_names"].shape[0])
+    print(f"wrote {args.output}: {n} frames ({n / fps:.1f} s at {fps:g} fps), {joints} joints")
     return 0
 
 
