@@ -285,12 +285,18 @@ def test_renders_in_chromium(walk, page, tmp_path):
         b.evaluate("new Promise(r => setTimeout(r, 1500))")
         shown = b.evaluate("window.mgpipeViewer.shown()")
         errors = b.errors()
+        warnings = [  # plotly's console.warn (issue 22 #12: 8 "Invalid color specifier")
+            json.dumps(e["params"].get("args", []))
+            for e in b.events
+            if e["method"] == "Runtime.consoleAPICalled" and "Invalid color" in json.dumps(e)
+        ]
         requests = [
             e["params"]["request"]["url"]
             for e in b.events
             if e["method"] == "Network.requestWillBeSent"
         ]
     assert errors == []
+    assert warnings == []
     assert all(u.startswith(("file:", "data:", "blob:", "about:")) for u in requests), requests
     assert img.shape[:2] == (800, 1280)
     assert img.reshape(-1, 3).std(axis=0).mean() > 10, "the screenshot is blank"

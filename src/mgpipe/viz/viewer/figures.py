@@ -76,6 +76,7 @@ def scene_figure(data: dict, m: ViewerMotion) -> dict:
             line=dict(color=[colors[c] for c in m.row_clip[row_of]], width=4),
             hoverinfo="skip",
             name="root trail (colour: source clip)",
+            showlegend=False,  # per-vertex colours: its legend entry is trace 3
         ),
         dict(
             type="scatter3d",
@@ -99,8 +100,29 @@ def scene_figure(data: dict, m: ViewerMotion) -> dict:
             hoverinfo="skip",
             connectgaps=False,
             name="skeleton (orange while blending)",
+            showlegend=False,  # per-vertex colours: its legend entry is trace 4
         ),
     ]
+    # Legend entries of the traces coloured per vertex, which plotly's legend cannot draw (it
+    # warns "Invalid color specifier" once per entry and draws black): one colour, no points.
+    for name, color, mode in (
+        ("root trail (colour: source clip)", colors[int(m.row_clip[0])], "lines"),
+        ("skeleton (orange while blending)", SKELETON_COLOR, "lines+markers"),
+    ):
+        line = dict(color=color, width=4)
+        traces.append(
+            dict(
+                type="scatter3d",
+                mode=mode,
+                x=[None],
+                y=[None],
+                z=[None],
+                line=line,
+                marker=dict(color=color, size=3),
+                hoverinfo="skip",
+                name=name,
+            )
+        )
     # the axes' 1 m grid lines on the bottom of the box are the ground grid
     axis = dict(
         showbackground=False, gridcolor="#dcdcdc", zeroline=False, showspikes=False, dtick=1
