@@ -76,7 +76,12 @@ def test_follow_defaults_shown_are_the_search_defaults():
     assert {k: getattr(params, k) for k in FOLLOW_DEFAULTS} == FOLLOW_DEFAULTS
     helps = {a.dest: a.help for a in _subcommands()["synthesize"]._actions}
     for key, value in FOLLOW_DEFAULTS.items():
-        assert f"(default {value:g})" in helps[key]
+        assert f"(default {value:g})" in helps[key] if value is not None else "auto" in helps[key]
+    from mgpipe.cli.commands.synthesize import AUTO_HORIZON
+    from mgpipe.synth.follow import DENSE_DEGREE, HORIZON_DENSE_S, HORIZON_SPARSE_S
+
+    assert f"{HORIZON_DENSE_S:g} s on a graph with {DENSE_DEGREE:g} or more" in AUTO_HORIZON
+    assert AUTO_HORIZON.endswith(f"else {HORIZON_SPARSE_S:g} s")
 
 
 def test_frames_default_is_the_workflows():

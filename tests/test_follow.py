@@ -196,16 +196,37 @@ def test_follows_a_line_and_a_figure_eight_closely(walk16):
     assert m["progress_ratio"] >= 0.9, m
 
 
+def test_the_horizon_is_as_given_or_by_the_graphs_connectivity(walk16):
+    _, _, stats, _, _ = _follow(walk16, "line:3")
+    g = walk16["graph"]
+    deg = np.mean([g.targets[int(i)].size for i in g.nodes])
+    assert deg >= 4 and stats.horizon == 2.5  # the embedded walk: ~7 successors per node
+    _, _, stats, _, _ = _follow(walk16, "line:3", params=FollowParams(horizon=1.5))
+    assert stats.horizon == 1.5
+    with pytest.raises(InputError, match="commit"):
+        FollowParams(horizon=0.5, commit=1.0).check()
+    FollowParams(commit=2.5).check()  # auto horizon: the commit fits the shortest
+    with pytest.raises(InputError, match="shortest automatic"):
+        FollowParams(commit=2.6).check()
+
+
 def test_without_the_search_a_walk_does_not_follow(walk16):
-    """The deviation figure can fail: a random walk from the same start leaves the path."""
+    """The deviation figure can fail: random walks from the same start and placement leave the
+    path (the start the planner picks begins a long straight clip, so one seed alone may not)."""
     from mgpipe.synth.walk import plan_walk
 
-    path, walk, _, _, _ = _follow(walk16, "line:15")
-    rnd = plan_walk(walk16["graph"], walk16["seg"], walk.n_frames, seed=3, start=int(walk.nodes[0]))
-    rnd.start = walk.start
-    xz = assemble(walk16["seg"], rnd).root_translation[:, [0, 2]]
-    m = follow_metrics(path, xz * walk16["seg"].meters_per_unit, walk16["seg"].fps)
-    assert m["deviation_mean_m"] > 0.5, m
+    path, walk, _, _, xz = _follow(walk16, "line:15")
+    followed = follow_metrics(path, xz, walk16["seg"].fps)["deviation_mean_m"]
+    devs = []
+    for seed in range(8):
+        rnd = plan_walk(
+            walk16["graph"], walk16["seg"], walk.n_frames, seed=seed, start=int(walk.nodes[0])
+        )
+        rnd.start = walk.start
+        xz = assemble(walk16["seg"], rnd).root_translation[:, [0, 2]]
+        m = follow_metrics(path, xz * walk16["seg"].meters_per_unit, walk16["seg"].fps)
+        devs.append(m["deviation_mean_m"])
+    assert np.median(devs) > 5 * followed and max(devs) > 0.5, (followed, devs)
 
 
 def test_transition_cost_trades_seams_for_deviation(walk16):
@@ -234,6 +255,35 @@ def test_cli_follow_writes_the_motion_and_metrics_measure_it(walk16, tmp_path, c
     assert rep["follow"]["finished"] and rep["follow"]["deviation_mean_m"] < 0.15
     again = evaluate(out, asf, [], follow="line:8")["follow"]
     assert again["deviation_max_m"] == rep["follow"]["deviation_max_m"]
+
+
+@pytest.mark.slow
+def test_cli_follow_reports_every_corner_and_names_the_limit(walk16, tmp_path, capsys):
+    """A zigzag's corners: the log says how many were kept and warns for each other one with
+    the limit; metrics.json has the same outcomes (from the written motion) and the table."""
+    seg = walk16["seg"]
+    out, js = tmp_path / "z.amc", tmp_path / "m.json"
+    args = [str(walk16["gpath"]), seg.path, "-o", str(out), "--follow", "zigzag:3", "--frames"]
+    assert main(["synthesize", *args, "1440"]) == 0
+    said = capsys.readouterr()
+    line = [x for x in said.out.splitlines() if x.startswith("corners: ")]
+    assert len(line) == 1, said.out
+    kept, total = (int(v) for v in line[0].split()[1:4:2])
+    warned = [x for x in said.err.splitlines() if ": corner at " in x]
+    assert all("limit: " in x for x in warned), warned
+    asf = walk16["root"] / "16.asf"
+    srcs = sorted(walk16["root"].glob("*.amc"))
+    assert main(["metrics", str(out), "--asf", str(asf), "--sources", *map(str, srcs),
+                 "--follow", "zigzag:3", "--json", str(js)]) == 0  # fmt: skip
+    f = json.loads(js.read_text())["follow"]
+    rows = [r for r in f["corners"] if r["reached"]]
+    assert total == len(f["corners"]) == 7 and len(rows) >= 3  # 12 s: past three corners
+    assert sum(r["outcome"] == "kept" for r in f["corners"]) == kept
+    assert len(warned) == len(rows) - kept  # one per corner reached and not kept
+    for r in rows:
+        assert (r["outcome"] == "kept") == (r["deviation_max_m"] <= 0.25 and r["pace"] >= 0.7), r
+        assert r["needs_radius_m"] == pytest.approx(0.25 / (1 - math.sqrt(0.5)), rel=1e-3)
+    assert any(r["left_deg_s"] for r in f["turning_table"] if r["left_deg_s"] is not None)
 
 
 def test_cli_follow_a_finished_path_says_no_warning(walk16, tmp_path, capsys):

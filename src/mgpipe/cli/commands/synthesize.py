@@ -15,7 +15,9 @@ from ..options import SEED_HELP, follow_file, integer, non_negative, positive, s
 DEFAULT_FRAMES = 2400
 #: The path search's defaults (``synth.follow.FollowParams``; tests/test_cli_help.py checks they
 #: agree), shown in the help without importing the search.
-FOLLOW_DEFAULTS = {"horizon": 3.0, "commit": 1.0, "transition_cost": 0.01, "tolerance": 0.5}
+FOLLOW_DEFAULTS = {"horizon": None, "commit": 1.0, "transition_cost": 0.01, "tolerance": 0.5}
+#: How the help says the automatic horizon (``synth.follow.auto_horizon``).
+AUTO_HORIZON = "auto: 2.5 s on a graph with 4 or more successors per node, else 3 s"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -85,7 +87,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         ("--tolerance", positive, "metres: warn when the 95th percentile deviation exceeds it"),
     ):
         default = FOLLOW_DEFAULTS[flag[2:].replace("-", "_")]
-        group.add_argument(flag, type=kind, default=None, help=f"{text} (default {default:g})")
+        shown = AUTO_HORIZON if default is None else f"{default:g}"
+        group.add_argument(flag, type=kind, default=None, help=f"{text} (default {shown})")
     parser.set_defaults(
         func=_synthesize,
         io=lambda a: (
@@ -189,6 +192,7 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
 
     from ...graph.segments import read_segments
     from ...synth.assembly import assemble
+    from ...synth.corners import CUT_M, PACE_BAR, corner_lines, corner_metrics
     from ...synth.follow import FollowParams, plan_follow
     from ...synth.footskate.params import cleanup_params
     from ...synth.ground_path import follow_metrics, load_path
@@ -215,7 +219,7 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
     if cleanup is not None:
         synth = clean_synthesis(seg, synth, cleanup)
     note = (
-        f"follow={path.describe()} horizon={params.horizon:g} commit={params.commit:g} "
+        f"follow={path.describe()} horizon={stats.horizon:g} commit={params.commit:g} "
         f"transition_cost={params.transition_cost:g} frames={args.n_frames} "
         f"start={int(walk.nodes[0])} segments={seg.fingerprint}"
         f"{' hard-cut' if args.hard_cut else ''} {_transition_note(args)}"
@@ -230,9 +234,9 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
         f"{plural(len({int(seg.seg_clip[i]) for i in walk.nodes[used]}), 'clip')}, "
         f"{synth.cleanup.frames if synth.cleanup is not None else 0} frames cleaned (feet pinned)"
     )
-    m = follow_metrics(
-        path, synth.root_translation[:, [0, 2]] * seg.meters_per_unit, seg.fps, stats.source_speed
-    )
+    xz = synth.root_translation[:, [0, 2]] * seg.meters_per_unit
+    m = follow_metrics(path, xz, seg.fps, stats.source_speed)
+    corners = corner_metrics(path, xz, seg.fps, stats.source_speed, stats.turning)
     finished = bool(m["finished"] or stats.finished)
     print(
         f"{_followed(m, path.length, finished, args.n_frames)}: "
@@ -241,6 +245,15 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
         f"({stats.searches} searches, {stats.candidates} candidate steps, "
         f"{stats.capped_levels} of {stats.levels} levels capped at {params.max_frontier})"
     )
+    if corners:
+        kept = sum(c["outcome"] == "kept" for c in corners)
+        gone = sum(not c["reached"] for c in corners)
+        print(
+            f"corners: {kept} of {len(corners)} kept within {CUT_M:g} m at ≥ {PACE_BAR:g}× the "
+            "sources' median speed" + (f" ({gone} not reached)" if gone else "")
+        )
+    for line in corner_lines(corners):
+        print(f"WARNING {args.output}: {line}", file=sys.stderr)
     if m["deviation_p95_m"] > params.tolerance:
         print(
             f"WARNING {args.output}: the graph does not follow this path within "
