@@ -244,7 +244,7 @@ def test_cli_follow_writes_the_motion_and_metrics_measure_it(walk16, tmp_path, c
     args = [str(walk16["gpath"]), seg.path, "-o", str(out), "--path", str(tsv)]
     assert main(["synthesize", *args, "--follow", "line:8"]) == 0
     said = capsys.readouterr().out
-    assert "followed 8.0 of 8.0 m" in said and "deviation mean" in said
+    assert "followed the whole path (8.0 m) in" in said and "deviation mean" in said
     rows = read_path(tsv)
     assert rows[0]["output_start"] == 0 and rows[-1]["output_stop"] > 0
     asf = walk16["root"] / "16.asf"
@@ -377,3 +377,25 @@ def test_render_draws_the_path_under_the_trajectory_and_on_the_ground(walk16, tm
     render_animation(inp, tmp_path / "path.gif", seconds=3.0)
     assert band(tmp_path / "path.png") > band(tmp_path / "plain.png") + 1000
     assert purple(tmp_path / "plain.gif") == 0 and purple(tmp_path / "path.gif") > 500
+
+
+def test_the_log_says_when_the_frame_cap_ended_the_path_as_asked():
+    """Issue 22 #4: 'followed 61.4 of 400.0 m in 60.0 s' read as a failure when --frames capped
+    it; the log says the cap asked for it."""
+    from mgpipe.cli.commands.synthesize import _followed
+
+    m = {"progress_m": 61.4, "seconds": 60.0}
+    assert _followed(m, 400.0, False, 7200) == (
+        "followed the first 61.4 m of the 400.0 m path in 60.0 s, as long as --frames 7200 asked"
+    )
+    assert _followed(m, 61.4, True, None) == "followed the whole path (61.4 m) in 60.0 s"
+    assert _followed(m, 400.0, False, None) == "followed 61.4 of 400.0 m in 60.0 s"
+
+
+@pytest.mark.parametrize("arg", ['{"shape": "blob"}', "circle:abc"])
+def test_an_inline_path_error_names_the_option_as_every_error_does(built, tmp_path, capsys, arg):
+    """Issue 22 #12: errors named options two ways (``ERROR <--follow>:``, ``ERROR --frames:``)."""
+    argv = [str(built / "graph.graphml"), str(built / "segments.h5"), "-o", str(tmp_path / "o.amc")]
+    assert main(["synthesize", *argv, "--follow", arg]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith("ERROR --follow: expected "), line
