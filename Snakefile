@@ -2,6 +2,8 @@
 # default dataset; `snakemake -c2 all` builds every dataset. Config keys:
 # workflow/schemas/config.schema.yaml. Logic lives in the mgpipe.workflow package.
 
+import sys
+
 from snakemake.utils import min_version, validate
 
 min_version("8.0")
@@ -35,6 +37,12 @@ include: "workflow/rules/paths.smk"
 report: "workflow/report/workflow.rst"
 
 
+onsuccess:
+    # the batch's summary: every dataset whose graph.json warns (docs/workflow.md)
+    for line in graph_warnings(DATASETS.batch):
+        print(f"mgpipe: warning: {line}", file=sys.stderr)
+
+
 localrules:
     all,
     studies,
@@ -62,4 +70,16 @@ for _ds in checked(rule_free_names, DATASETS.names, {r.name for r in workflow.ru
             _ds
         input:
             lambda w, ds=_ds: dataset_targets([ds], DATASETS.bvh_names),
+        localrule: True
+
+
+# One target per configured path, named after it: `snakemake -c2 figure8` follows it on every
+# dataset and writes its whole set (motion, walk, metrics, figures, animation, viewer).
+for _path in checked(rule_free_names, config["paths"], {r.name for r in workflow.rules}, "path"):
+
+    rule:
+        name:
+            _path
+        input:
+            lambda w, p=_path: [f for ds in DATASETS.names for f in path_targets(ds, p)],
         localrule: True

@@ -82,7 +82,17 @@ def test_strings_the_schema_wants_stay_strings() -> None:
         ({"synthesis": {"frames": 10**10}}, "synthesis.frames: 10000000000 is greater than"),
         ({"synthesis": {"seed": -1}}, "synthesis.seed: -1 is less than the minimum of 0"),
         ({"segment": "{length: 60"}, "(a --config value must be YAML, quoted for the shell"),
-        ({"bogus": 1}, "Additional properties are not allowed ('bogus' was unexpected)"),
+        ({"bogus": 1}, "(top level): unknown key 'bogus' (known here: datasets, datasets_dir,"),
+        # an unknown key suggests the nearest valid one (issue 22 #8)
+        ({"segmnt": {"length": 3}}, "(top level): unknown key 'segmnt'; did you mean 'segment'?"),
+        ({"segment": {"lenght": 3}}, "segment: unknown key 'lenght'; did you mean 'length'?"),
+        (
+            {"datasets": {"x": {"asf": "a.asf", "amcs": ["b.amc"]}}},
+            "datasets.x: unknown key 'amcs'; did you mean 'amc'?",
+        ),
+        # `$` matches before a final newline: the name pattern ends at the end of the string
+        ({"datasets": {"walk\n": {"asf": "a.asf", "amc": ["b.amc"]}}}, "'walk\\n' is not a usable"),
+        ({"studies": {"s\n": {"dataset": "walk", "grid": {}}}}, "'s\\n' is not a usable name"),
     ],
 )
 def test_a_bad_value_is_named_in_one_line(over: dict, message: str) -> None:
@@ -318,7 +328,7 @@ def test_a_grid_point_overrides_what_it_varies_and_nothing_else() -> None:
     )
     assert stage_options("segment", cfg, point) == "--length=60 --blend=5"
     assert stage_options("graph", cfg, point) == (
-        "--threshold=8 --successor-factor=7 --auto-degree=10 --contact-aware"
+        "--threshold=8 --successor-factor=7 --auto-degree=10 --auto-ceiling=0.9 --contact-aware"
     )
     assert stage_options("synthesize", cfg, point) == (
         "--frames=2400 --seed=7 --foot-cleanup=off --transition=blend"
@@ -480,6 +490,8 @@ def test_rule_names_are_not_dataset_names() -> None:
     assert rule_free_names(["walk", "run16"], {"all", "graph"}) == ["walk", "run16"]
     with pytest.raises(InputError, match="dataset 'graph': the name is a rule's name"):
         rule_free_names(["walk", "graph"], {"all", "graph"})
+    with pytest.raises(InputError, match="path 'walk': the name is a rule's name"):
+        rule_free_names(["figure8", "walk"], {"all", "walk"}, "path")  # walk: a dataset's rule
 
 
 def test_jobs_name_one_interpreter_whichever_name_started_snakemake(tmp_path: Path) -> None:
@@ -496,3 +508,13 @@ def test_jobs_name_one_interpreter_whichever_name_started_snakemake(tmp_path: Pa
     other.mkdir()
     (other / "python3").write_text("")  # a different interpreter: keeps its own name
     assert interpreter(str(other / "python3")) == str(other / "python3")
+
+
+def test_graph_warnings_name_the_datasets(tmp_path):
+    from mgpipe.workflow.summary import graph_warnings
+
+    for ds, warns in (("ok", []), ("cmu09", ["the graph keeps 63 of 109 segments"])):
+        (tmp_path / ds).mkdir()
+        (tmp_path / ds / "graph.json").write_text(json.dumps({"warnings": warns}))
+    got = graph_warnings(["ok", "cmu09", "unbuilt"], str(tmp_path))
+    assert got == ["cmu09: the graph keeps 63 of 109 segments"]

@@ -6,12 +6,19 @@ import argparse
 from pathlib import Path
 
 from ...io.amc import write_amc
-from ...io.store import convert, describe, read_clip
+from ...io.store import convert, read_clip
 from ..options import positive
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser("convert", help="one ASF/AMC or BVH clip → HDF5")
+    parser = sub.add_parser(
+        "convert",
+        help="one ASF/AMC or BVH clip → HDF5",
+        description="Read a clip (its skeleton and motion, or one BVH file), compute its joint "
+        "positions once and store everything the later stages need in one HDF5 file. A motion "
+        "that does not fit the skeleton (another skeleton's AMC: dof counts, value ranges, feet "
+        "under or over the ground) is refused, naming the measure.",
+    )
     parser.add_argument("asf", metavar="ASF|BVH", help="skeleton (.asf), or a BVH file alone")
     parser.add_argument("amc", nargs="?", default=None, help="motion (.amc) on the ASF")
     parser.add_argument("-o", "--output", required=True, help="clip HDF5 to write")
@@ -60,12 +67,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
 
     parser = sub.add_parser(
-        "export", help="clip HDF5 (or an AMC motion) → AMC (exact round trip), BVH or glTF"
+        "export",
+        help="clip HDF5 (or an AMC motion) → AMC (value-exact round trip), BVH or glTF",
+        description="Write a clip back as AMC (the source AMC's values, each number the same "
+        "float, though not always spelt the same: 1e-014 becomes 1e-14), as BVH (a BVH rig's on "
+        "its own hierarchy) or as binary glTF (.glb); or an AMC motion (a synthesis) on its "
+        "skeleton as BVH or glTF.",
     )
-    parser.add_argument("clip", help="clip HDF5, or an AMC motion (with --skeleton)")
-    parser.add_argument("-o", "--output", required=True)
+    parser.add_argument("clip", help="clip HDF5 (from 'mgpipe convert'), or an AMC motion")
     parser.add_argument(
-        "--format", choices=["amc", "bvh", "glb"], help="default: from the output's extension"
+        "-o", "--output", required=True, help="the file to write (.amc, .bvh or .glb)"
+    )
+    parser.add_argument(
+        "--format",
+        choices=["amc", "bvh", "glb"],
+        help="default: from the output's extension (.bvh → bvh, .glb → glTF, else amc)",
     )
     parser.add_argument(
         "--skeleton",
@@ -83,10 +99,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         func=_export,
         io=lambda a: ([a.clip, *([a.skeleton] if a.skeleton else [])], {"-o": a.output}, ()),
     )
-
-    parser = sub.add_parser("info", help="summarise an mgpipe HDF5 file")
-    parser.add_argument("file")
-    parser.set_defaults(func=_info)
 
 
 def _feet(text: str) -> tuple[str, str]:
@@ -117,6 +129,12 @@ def _convert(args: argparse.Namespace) -> int:
         retarget=args.retarget,
         subject=args.subject,
     )
+    import h5py
+
+    with h5py.File(args.output, "r") as h5:  # what was written, said once (convert is quiet)
+        n, fps = int(h5.attrs["n_frames"]), float(h5.attrs["fps"])
+        joints = int(h5["joint_names"].shape[0])
+    print(f"wrote {args.output}: {n} frames ({n / fps:.1f} s at {fps:g} fps), {joints} joints")
     return 0
 
 
@@ -204,9 +222,4 @@ def _export_motion(args: argparse.Namespace, fmt: str) -> int:
         return 0
     root_t, local = motion_to_pose(skel, motion)
     _write_pose(args.output, fmt, skel, root_t, local, fps)
-    return 0
-
-
-def _info(args: argparse.Namespace) -> int:
-    print(describe(args.file))
     return 0
