@@ -199,8 +199,8 @@ def test_a_bvh_written_by_blender_builds(blender_built):
 @pytest.mark.xfail(
     strict=True,
     reason="Blender's writer gives the zero-length hip bones rotation channels, so its rig has 31 "
-    "rotating bones to the ASF's 29; joint_angle is a mean per bone, and since main's auto "
-    "threshold has an absolute ceiling the graph is no longer scale-free: 94 edges vs 95",
+    "rotating bones to the ASF's 29; joint_angle is a mean per bone, and since main added the "
+    "root-motion term (absolute weights) to it, the graph is no longer scale-free: 94 edges vs 95",
 )
 def test_a_bvh_written_by_blender_builds_the_same_graph(blender_built):
     d = blender_built
