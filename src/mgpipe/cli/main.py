@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
-import pkgutil
 import re
 import sys
 
@@ -59,11 +58,17 @@ def usage_message(prog: str, message: str) -> str:
     return f"{prog}: {message}{hint}"
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every subcommand, or with ``command`` only of the module registering it:
+    a stage imports the library it runs and no other (``commands.MODULES``)."""
     parser = Parser(prog="mgpipe", description=__doc__)
     parser.add_argument("--version", action="version", version=f"mgpipe {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for mod in sorted(info.name for info in pkgutil.iter_modules(commands.__path__)):
+    if command in commands.MODULES:
+        mods = [commands.MODULES[command]]
+    else:
+        mods = sorted(set(commands.MODULES.values()))
+    for mod in mods:
         importlib.import_module(f"{commands.__name__}.{mod}").register(sub)
     parser.commands = sub.choices  # type: ignore[attr-defined]  (name → subcommand parser)
     return parser
@@ -113,8 +118,8 @@ def options_after_files(parser: argparse.ArgumentParser, argv: list[str]) -> lis
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv[0] if argv else None)
     try:
         args = parser.parse_args(options_after_files(parser, argv))
     except UsageError as err:

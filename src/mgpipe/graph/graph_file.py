@@ -10,12 +10,13 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
 
 from ..io.atomic import atomic_path, write_text
 
 if TYPE_CHECKING:
+    import networkx as nx
+
     from .build import GraphResult
     from .segments import Segments
 
@@ -28,6 +29,8 @@ def to_networkx(
     extra: dict[str, Any] | None = None,
 ) -> nx.DiGraph:
     """Sorted nodes and edges with the attributes of docs/formats.md (deterministic GraphML)."""
+    import networkx as nx  # here only: the graph stage writes GraphML without it
+
     graph = nx.DiGraph()
     graph.graph["segments_fingerprint"] = segments_fingerprint
     for key, value in {**result.summary, **(extra or {})}.items():
@@ -85,14 +88,17 @@ def _gml_type(v: Any) -> str:
     return "string"
 
 
-def _gml_value(v: Any) -> str:
-    from xml.sax.saxutils import escape
+def _escape(text: str) -> str:
+    """``xml.sax.saxutils.escape`` (which imports urllib.request and ssl: 0.1 s of start-up)."""
+    return text.replace("&", "&amp;").replace(">", "&gt;").replace("<", "&lt;")
 
+
+def _gml_value(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float):
         return repr(v)
-    return escape(str(v))
+    return _escape(str(v))
 
 
 def graphml_chunks(

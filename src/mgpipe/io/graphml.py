@@ -14,13 +14,14 @@ from __future__ import annotations
 import os
 import re
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
-from networkx.readwrite.graphml import GraphMLReader
 
 from ..core.errors import InputError
+
+if TYPE_CHECKING:  # imported where a graph is read: stages that read none start without it
+    import networkx as nx
 
 _NS = "{http://graphml.graphdrawing.org/xmlns}"
 #: The edge keys ``graph_file.graphml_chunks`` declares: id → (name, type).
@@ -141,6 +142,8 @@ def _float(v: Any) -> float:
 
 
 def _read_own_layout(path: str | os.PathLike) -> GraphArrays:
+    from networkx.readwrite.graphml import GraphMLReader
+
     with open(path, "rb") as fh:
         head, rest = _read_head(fh)
         reader = GraphMLReader(node_type=int)
@@ -256,6 +259,8 @@ def _parse_edges(chunk: bytes, parts: list[list[np.ndarray]]) -> None:
 def read_graph(path: str | os.PathLike) -> nx.DiGraph:
     """GraphML back with integer node ids (one clear error for a missing, malformed or foreign
     file)."""
+    import networkx as nx
+
     try:
         return nx.read_graphml(path, node_type=int)
     except FileNotFoundError:

@@ -11,13 +11,16 @@ from __future__ import annotations
 import dataclasses
 import os
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import networkx as nx
 import numpy as np
 
 from ..core.errors import InputError
 from ..graph.segments import Segments
 from ..io.graphml import GraphArrays, from_networkx, read_graph_arrays
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 
 @dataclass
