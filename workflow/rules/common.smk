@@ -13,6 +13,7 @@ from mgpipe.workflow.config import check_config, check_yaml_file, load_schema, n
 from mgpipe.workflow.datasets import CMU_DIR, Datasets, rule_free_names
 from mgpipe.workflow.interpreter import interpreter
 from mgpipe.workflow.options import follow_spec, opts, stage_options
+from mgpipe.workflow.resources import job_mem_mb, job_runtime
 from mgpipe.workflow.studies import STAGE_DIRS, check_segment_params, graph_dir, load_studies
 from mgpipe.workflow.targets import (
     CAPTIONS,

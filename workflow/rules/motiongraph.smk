@@ -15,6 +15,9 @@ rule convert:
         "logs/{ds}/convert/{clip}.benchmark.tsv"
     conda:
         "../envs/mgpipe.yaml"
+    resources:
+        mem_mb=job_mem_mb("convert"),
+        runtime=job_runtime("convert"),
     params:
         args=lambda w: opts(**dataset(w.ds).convert_options(w.clip)),
         code=stage_hash("convert"),
@@ -35,6 +38,9 @@ rule segment:
         "logs/{ds}/segment.benchmark.tsv"
     conda:
         "../envs/mgpipe.yaml"
+    resources:
+        mem_mb=job_mem_mb("segment"),
+        runtime=job_runtime("segment"),
     params:
         args=lambda w: stage_options("segment", config, w),
         code=stage_hash("segment"),
@@ -60,6 +66,9 @@ rule distances:
     conda:
         "../envs/mgpipe.yaml"
     threads: 4  # rows split over up to 4 threads; Snakemake caps this at --cores
+    resources:
+        mem_mb=job_mem_mb("distances"),
+        runtime=job_runtime("distances"),
     params:
         args=lambda w: stage_options("distances", config, w),
         code=stage_hash("distances"),
@@ -85,6 +94,9 @@ if SHARDS > 1:  # the dataset's distances as S jobs plus a merge (studies keep o
         conda:
             "../envs/mgpipe.yaml"
         threads: 4
+        resources:
+            mem_mb=job_mem_mb("distances"),
+            runtime=job_runtime("distances"),
         params:
             args=lambda w: stage_options("distances", config, w),
             shard=lambda w: f"--shard={w.k}/{SHARDS}",
@@ -105,6 +117,9 @@ if SHARDS > 1:  # the dataset's distances as S jobs plus a merge (studies keep o
             "logs/{ds}/distances.benchmark.tsv"
         conda:
             "../envs/mgpipe.yaml"
+        resources:
+            mem_mb=job_mem_mb("merge-distances"),
+            runtime=job_runtime("merge-distances"),
         params:
             code=stage_hash("merge-distances"),
         shell:
@@ -132,6 +147,9 @@ rule graph:
         "logs/{ds}/graph.benchmark.tsv"
     conda:
         "../envs/mgpipe.yaml"
+    resources:
+        mem_mb=job_mem_mb("graph"),
+        runtime=job_runtime("graph"),
     params:
         args=lambda w: stage_options("graph", config, w),
         code=stage_hash("graph"),

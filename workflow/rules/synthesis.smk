@@ -20,6 +20,9 @@ rule synthesize:
         "logs/{ds}/synthesize.benchmark.tsv"
     conda:
         "../envs/mgpipe.yaml"
+    resources:
+        mem_mb=job_mem_mb("synthesize"),
+        runtime=job_runtime("synthesize"),
     params:
         args=lambda w: stage_options("synthesize", config, w),
         code=stage_hash("synthesize"),
@@ -48,6 +51,9 @@ rule metrics:
         "logs/{ds}/metrics.benchmark.tsv"
     conda:
         "../envs/mgpipe.yaml"
+    resources:
+        mem_mb=job_mem_mb("metrics"),
+        runtime=job_runtime("metrics"),
     params:
         args=lambda w: opts(fps=dataset(job_dataset(w)).fps),
         code=stage_hash("metrics"),
@@ -87,6 +93,9 @@ rule render:
         "logs/{ds}/render.benchmark.tsv"
     conda:
         "../envs/mgpipe.yaml"
+    resources:
+        mem_mb=job_mem_mb("render"),
+        runtime=job_runtime("render"),
     params:
         plots_dir=lambda w, output: str(Path(output.plots[0]).parent),
         code=stage_hash("render"),

@@ -25,6 +25,9 @@ rule viewer:
         "logs/{ds}/viewer.benchmark.tsv"
     conda:
         "../envs/mgpipe.yaml"
+    resources:
+        mem_mb=job_mem_mb("viewer"),
+        runtime=job_runtime("viewer"),
     params:
         args=lambda w: opts(title=w.ds),
         code=stage_hash("viewer"),
