@@ -12,7 +12,9 @@
 # /var/log/slurm-mgpipe/ and /var/lib/slurm-mgpipe/.
 #
 #   bash tests/cluster/start_slurm.sh          # install if needed, start, wait until the node is idle
-#   bash tests/cluster/start_slurm.sh --stop   # stop the daemons it started
+#   bash tests/cluster/start_slurm.sh --stop   # stop the Slurm daemons (by their pid files)
+# Exit status 3: Slurm cannot be installed here (not root, no apt-get, or apt-get failed); the
+# test skips with this script's message. Any other failure is a failure.
 set -euo pipefail
 
 LOG=/var/log/slurm-mgpipe
@@ -24,25 +26,35 @@ ACCOUNT=mgpipe
 
 running() { pgrep -x "$1" >/dev/null; }
 
-if [[ "${1:-}" == "--stop" ]]; then
+stop_daemons() {  # each by the pid its own pid file holds
     for d in slurmd slurmctld slurmdbd; do
-        if running "$d"; then pkill -x "$d" || true; fi
+        if [[ -s /run/$d.pid ]]; then kill "$(cat "/run/$d.pid")" 2>/dev/null || true; fi
     done
+}
+
+if [[ "${1:-}" == "--stop" ]]; then
+    stop_daemons
     exit 0
 fi
 
 if [[ $(id -u) -ne 0 ]]; then
     echo "start_slurm.sh: needs root (apt-get, the daemons' users and files)" >&2
-    exit 1
+    exit 3
 fi
 
 if ! command -v slurmctld >/dev/null || ! command -v slurmdbd >/dev/null \
     || ! command -v munged >/dev/null || ! command -v mariadbd >/dev/null; then
     echo "== installing slurm-wlm slurmdbd munge mariadb-server"
+    if ! command -v apt-get >/dev/null; then
+        echo "start_slurm.sh: Slurm is not installed and there is no apt-get to install it" >&2
+        exit 3
+    fi
     t0=$SECONDS
-    apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
-        slurm-wlm slurmdbd munge mariadb-server >/dev/null
+    if ! { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+        slurm-wlm slurmdbd munge mariadb-server >/dev/null; }; then
+        echo "start_slurm.sh: apt-get could not install slurm-wlm slurmdbd munge mariadb-server" >&2
+        exit 3
+    fi
     echo "   installed in $((SECONDS - t0)) s"
 fi
 
@@ -129,9 +141,7 @@ for f in slurm.conf slurmdbd.conf; do
 done
 chmod 600 "$CONF/slurmdbd.conf"
 if [[ $changed == 1 ]]; then  # a new configuration: restart what runs on the old one
-    for d in slurmd slurmctld slurmdbd; do
-        if running "$d"; then pkill -x "$d" || true; fi
-    done
+    stop_daemons
     sleep 2
 fi
 
