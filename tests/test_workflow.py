@@ -644,11 +644,18 @@ def test_cluster_generic_runs_each_job_as_its_own_process(tmp_path: Path, mirror
 
 
 def test_slurm_profile_is_a_valid_profile(tmp_path: Path, mirror: Path) -> None:
-    """The plugin is not installed here: check every other setting by a dry run with the profile."""
+    """Every setting but the executor's own, by a dry run with the profile (the real Slurm run is
+    tests/test_cluster_slurm.py): the account set the README's way keeps each rule's figures."""
     profile = yaml.safe_load((REPO / "workflow/profiles/slurm/config.yaml").read_text())
     assert profile.pop("executor") == "slurm"
+    profile = {k: v for k, v in profile.items() if not k.startswith("slurm-")}
     (tmp_path / "profile").mkdir()
     (tmp_path / "profile/config.yaml").write_text(yaml.safe_dump(profile))
     write_config(tmp_path / "wd", tiny_config(mirror))
-    proc = snakemake(tmp_path / "wd", "--profile", str(tmp_path / "profile"), "-n", "all")
-    assert "mem_mb=16000" in proc.stdout  # distances got its own resources
+    args = ["--profile", str(tmp_path / "profile"), "-n", "all"]
+    proc = snakemake(tmp_path / "wd", *args, "--default-resources", "slurm_account=acct")
+    jobs = proc.stdout.split("rule ")
+    distances = next(j for j in jobs if j.startswith("distances:"))
+    assert "slurm_account=acct" in distances
+    # the rule's own figures stay (mgpipe.workflow.resources; <TBD> until the input exists)
+    assert "mem_mb=" in distances and "runtime=" in distances
