@@ -135,7 +135,8 @@ def test_the_readme_cluster_command_on_slurm_gives_the_local_outputs(
     for jobid, path in logs:
         if jobid not in cancelled:
             assert Path(path).is_file(), path
-    # cpus_per_task is the rule's threads (capped by --max-threads): the shards ask for 2 CPUs
+    # cpus_per_task is the rule's threads (capped by --max-threads): the shards ask for 2 CPUs,
+    # the conversions' group 2 (its two clips side by side), every other job 1
     cpus = subprocess.run(
         ["sacct", "-X", "-n", "-P", "-o", "JobID,ReqCPUS", "-j", ",".join(j for j, _ in logs)],
         capture_output=True,
@@ -144,7 +145,8 @@ def test_the_readme_cluster_command_on_slurm_gives_the_local_outputs(
     ).stdout
     req = dict(line.split("|") for line in cpus.split())
     for jobid, path in logs:
-        assert req[jobid] == ("2" if "distances_shard" in path else "1"), (path, req[jobid])
+        two = "distances_shard" in path or "group_convert" in path
+        assert req[jobid] == ("2" if two else "1"), (path, req[jobid])
 
     # byte-identical to the local run
     ours, theirs = _files(wd / "results"), _files(local / "results")
