@@ -67,7 +67,7 @@ def test_clip_layout(tmp_path, tiny_asf, tiny_amc):
     with h5py.File(out) as h5:
         assert [s.decode() for s in h5["joint_names"][()]] == ["root", "hip", "thigh", "shin"]
         assert h5["positions"].shape == (3, 4, 3)
-        assert h5["positions"].compression == "gzip"
+        assert h5["positions"].compression is None and h5["positions"].fletcher32
         assert h5.attrs["fps"] == 60
         assert h5.attrs["source_sha256"] == file_sha256(tiny_amc)
         assert "asf" in h5["skeleton"]

@@ -27,6 +27,11 @@ from .atomic import deferred_interrupt, write_bytes
 #: with fletcher32, strings fixed-length UTF-8 (docs/formats.md). Files of another version are
 #: refused with the rule that rebuilds them.
 FORMAT_VERSION = 2
+#: Frames per chunk of the per-frame arrays, stored uncompressed: measured by
+#: benchmarks/bench_compression.py (README "Cached files"), gzip 1 with shuffle kept 1/1.31 of the
+#: bytes but wrote 13× and read 2.2× slower (the per-frame floats barely compress), and chunks
+#: of 240 frames (8 segments of 30) read a random segment 4× faster than 1024 at the same size.
+FRAME_CHUNK = 240
 #: The workflow rule (= the mgpipe command) that makes each kind of file, for "rebuild it" hints.
 RULES = {"mgpipe-clip": "convert", "mgpipe-segments": "segment", "mgpipe-distances": "distances"}
 
@@ -45,8 +50,9 @@ def write_dataset(
 ) -> h5py.Dataset:
     """One dataset the way every mgpipe file stores it: no timestamps (so equal inputs give equal
     bytes), chunked with the fletcher32 checksum (a scalar becomes shape (1,)), strings (object
-    or str arrays) as fixed-length UTF-8, and ``by_frames`` arrays in chunks of 1024 frames,
-    gzipped. Empty dimensions are resizable (a chunk cannot be empty)."""
+    or str arrays) as fixed-length UTF-8, and ``by_frames`` arrays in chunks of ``FRAME_CHUNK``
+    frames, uncompressed (``FRAME_CHUNK``'s note). Empty dimensions are resizable (a chunk cannot
+    be empty)."""
     data = np.asarray(data)
     if data.dtype == object or data.dtype.kind == "U":
         enc = [str(v).encode("utf-8") for v in data.ravel().tolist()]
@@ -55,10 +61,8 @@ def write_dataset(
         data = data.reshape(1)
     kw: dict = {"track_times": False, "fletcher32": True}
     if chunks is None:
-        top = min(data.shape[0], 1024) if by_frames else data.shape[0]
+        top = min(data.shape[0], FRAME_CHUNK) if by_frames else data.shape[0]
         chunks = (max(top, 1),) + tuple(max(k, 1) for k in data.shape[1:])
-    if by_frames and data.size:
-        kw.update(compression="gzip", compression_opts=1, shuffle=True)
     maxshape = tuple(None if k == 0 else k for k in data.shape)
     return h5.create_dataset(name, data=data, chunks=chunks, maxshape=maxshape, **kw)
 
