@@ -13,10 +13,11 @@ from ...graph.distances_file import open_distances
 from ...graph.graph_file import json_path, write_graph
 from ...graph.merge import merge_distances
 from ...graph.metrics import DEFAULT_METRIC, METRICS, describe
+from ...graph.metrics.root_motion import parse_root_motion
 from ...graph.segments import read_segments
 from ...graph.sparse import AUTO_SPARSE_N, KEEP_QUANTILE, PIVOTS, choose_method, write_sparse
 from ...graph.sparse_layout import SparseDistances
-from ...graph.threshold import AUTO_COVERAGE, AUTO_DEGREE, AUTO_QUANTILE
+from ...graph.threshold import AUTO_CEILING, AUTO_COVERAGE, AUTO_DEGREE, AUTO_QUANTILE
 from ...graph.weights import SUCCESSOR_FACTOR
 from ...motion.contacts import CONTACT_PENALTY, ContactPenalty, window_labels
 from ..options import fraction, integer, non_negative, positive
@@ -54,6 +55,13 @@ def _register_distances(sub: argparse._SubParsersAction) -> None:
         help=describe(),
     )
     parser.add_argument("--weights", default=None, help="per-bone weights, e.g. lfemur=2,rfemur=2")
+    parser.add_argument(
+        "--root-motion",
+        default=None,
+        help="root-motion weights over the blend window, e.g. horizontal=10,vertical=10,turn=6,"
+        "feet=0 (joint_angle: degrees per m/s, turn per rad/s; pointcloud: seconds; unnamed "
+        "groups keep the metric's default; all 0: pose only)",
+    )
     parser.add_argument(
         "--method",
         choices=("auto", "dense", "sparse"),
@@ -142,6 +150,14 @@ def _register_graph(sub: argparse._SubParsersAction) -> None:
         f"{int(AUTO_DEGREE / AUTO_QUANTILE) + 1:,} segments)",
     )
     parser.add_argument(
+        "--auto-ceiling",
+        type=fraction,
+        default=AUTO_CEILING,
+        help="auto: never above the larger of the quantile part and this quantile of the "
+        f"natural-successor distances (default {AUTO_CEILING:g}; 0: no ceiling); the graph "
+        "keeps fewer segments instead, with a warning",
+    )
+    parser.add_argument(
         "--auto-coverage",
         type=fraction,
         default=AUTO_COVERAGE,
@@ -181,6 +197,7 @@ def _distances(args: argparse.Namespace) -> int:
     method = choose_method(args.method, seg.n)
     t0 = time.perf_counter()
     weights = parse_weights(args.weights)
+    root_motion = parse_root_motion(args.root_motion)
     if method == "dense":
         info = write_distances(
             args.output,
@@ -190,6 +207,7 @@ def _distances(args: argparse.Namespace) -> int:
             progress=args.progress,
             shard=shard,
             threads=args.threads,
+            root_motion=root_motion,
         )
         extra = f"range {info['min']:.4g}–{info['max']:.4g}"
     else:
@@ -204,6 +222,7 @@ def _distances(args: argparse.Namespace) -> int:
             shard=shard,
             progress=args.progress,
             threads=args.threads,
+            root_motion=root_motion,
         )
         extra = (
             f"sparse: {info['nnz']} pairs ≤ radius {info['radius']:.4g}, "
@@ -279,6 +298,7 @@ def _graph(args: argparse.Namespace) -> int:
                 auto_quantile=args.auto_quantile,
                 auto_coverage=args.auto_coverage,
                 auto_degree=args.auto_degree,
+                auto_ceiling=args.auto_ceiling,
             )
         except InputError as err:
             if err.file is None and err.option is None:
