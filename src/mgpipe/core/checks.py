@@ -31,3 +31,28 @@ def check_positive(value: float, param: str) -> float:
     if not ok:
         raise InputError.of_param(param, "expected a finite number > 0", f"found {value!r}")
     return float(value)
+
+
+#: Characters no name may hold: what breaks a line or a column of a text file (path.tsv is
+#: tab-separated; GraphML, AMC headers and figure titles are line-based) and what is not text.
+_NAME_BREAKERS = frozenset(
+    [chr(c) for c in range(0x20)] + [chr(c) for c in range(0x7F, 0xA0)] + ["\u2028", "\u2029"]
+)
+
+
+def name_problem(name: object) -> str | None:
+    """Why ``name`` cannot be a clip (or subject) name, or None. A name is written into every
+    format mgpipe writes (HDF5 UTF-8 strings, path.tsv columns, GraphML, figure titles), so it
+    must be non-empty Unicode text with no control character (tab, newline, CR, …), no line or
+    paragraph separator (U+2028, U+2029) and no undecodable byte (a file name that is not UTF-8
+    arrives as surrogates)."""
+    if not isinstance(name, str):
+        return f"not text ({type(name).__name__})"
+    if not name:
+        return "empty"
+    bad = next((c for c in name if c in _NAME_BREAKERS or "\ud800" <= c <= "\udfff"), None)
+    if bad is None:
+        return None
+    if "\ud800" <= bad <= "\udfff":
+        return "a byte that is not UTF-8"
+    return f"the control character {bad!r}" if bad not in "\u2028\u2029" else f"{bad!r}"

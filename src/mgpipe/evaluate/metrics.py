@@ -43,7 +43,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import h5py
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
@@ -359,15 +358,11 @@ def stored_sources(
     HDF5 (a segments file: every clip the graph was built from, retargeted and mirrored ones
     included), checked to be on ``skel``."""
     from ..graph.segments import SEGMENTS_FORMAT, read_segments
+    from ..io.h5 import open_any_h5
     from ..io.store import read_clip
 
-    try:
-        with h5py.File(path, "r") as h5:
-            fmt = h5.attrs.get("format")
-    except (FileNotFoundError, OSError):
-        raise InputError(
-            path, None, "expected a clip or segments HDF5 file", "found none HDF5 can open"
-        ) from None
+    with open_any_h5(path) as h5:  # refuses what reads another file, whatever the format
+        fmt = f"mgpipe-{h5.kind}"
     if fmt == SEGMENTS_FORMAT:
         seg = read_segments(path)
         found, rows = seg.skeleton_sha256, seg.clip_offset

@@ -16,18 +16,21 @@ from ..core.clip import Clip
 from ..core.errors import InputError
 from ..core.skeleton import Motion, Skeleton
 from ..io.asf import parse_asf_text
-from ..io.h5 import (
-    FORMAT_VERSION,
-    checked_fps,
-    finite_array,
-    open_h5,
-    str_list,
-    str_scalar,
-    string_array,
-    write_dataset,
-    write_h5,
+from ..io.h5 import FORMAT_VERSION, open_h5, string_array, write_dataset, write_h5
+from ..io.h5layout import (
+    BOOL,
+    FLOAT,
+    INT,
+    array,
+    attr_float,
+    attr_int,
+    attr_text,
+    bad,
+    declared,
+    text,
+    texts,
 )
-from ..io.store import read_amc_layout, read_clip, write_amc_layout
+from ..io.store import check_rig, read_amc_layout, read_clip, write_amc_layout
 from ..motion.contacts import DEFAULT_RULE, clip_contacts
 from ..motion.kinematics import Rig
 from ..motion.mirror import MIRROR_SUFFIX, mirror_clip, mirror_plan
@@ -261,53 +264,97 @@ def read_segments(path: str | os.PathLike, frames: bool | Collection[str] = True
     """Read a segments file; ``frames=False`` leaves the per-frame arrays empty (T = 0) for stages
     that need only the nodes (the graph), skipping most of the file's bytes; a collection of
     names (``root_translation``, ``local_rotations``, ``positions``) reads only those (render
-    needs only the positions: at 1M frames the rotations are 0.7 GB of gzip)."""
+    needs only the positions: at 1M frames the rotations are 0.7 GB of gzip).
+
+    The whole layout is checked once, here (docs/formats.md, Segments): dtypes and shapes, the
+    clips' rows and the segments' frames in range and consistent, the hierarchy the stored ASF's,
+    values finite, names writable (``core.checks.name_problem``)."""
     with open_h5(path, SEGMENTS_FORMAT, "segments", "mgpipe segment") as h5:
+        length = attr_int(h5, "length", 1)
+        blend = attr_int(h5, "blend", 1, length)
+        asf = text(h5, "skeleton_asf")
+        skel = parse_asf_text(asf, f"{path}:/skeleton/asf")
+        rig = Rig.from_skeleton(skel)
+        check_rig(h5, rig)
+        names = texts(h5, "clip_names", names=True)
+        c = len(names)
+        if len(set(names)) != c:
+            raise bad(h5, "distinct clip_names", "a name twice")
+        offset = array(h5, "clip_offset", INT, (c + 1,), lo=0)
+        t = int(offset[-1]) if offset.size else 0
+        if offset[0] != 0 or np.any(np.diff(offset) <= 0):
+            raise bad(h5, "clip_offset rising from 0 (every clip has frames)", f"{offset[:6]}")
+        seg_clip = array(h5, "segment_clip", INT, (None,), lo=0, hi=c - 1)
+        n = seg_clip.size
+        seg_start = array(h5, "segment_start", INT, (n,), lo=0)
+        seg_stop = array(h5, "segment_stop", INT, (n,), lo=0)
+        _check_cuts(h5, seg_clip, seg_start, seg_stop, np.diff(offset), blend)
+        j = rig.n_joints
 
-        def frame_data(name: str) -> np.ndarray:
-            ds = h5[name]
+        def frame_data(name: str, shape: tuple) -> np.ndarray:
             want = frames if isinstance(frames, bool) else name in frames
-            return finite_array(h5, name) if want else np.empty((0,) + ds.shape[1:], ds.dtype)
+            if not want:
+                return np.empty((0,) + shape[1:], declared(h5, name, FLOAT, shape).dtype)
+            return array(h5, name, FLOAT, shape, finite=True)
 
-        attrs = h5.attrs
-        asf = str_scalar(h5["skeleton_asf"])
+        c0 = len(h5["channel_bones"])
         template = read_amc_layout(
-            h5,
-            channels=np.zeros((0, len(h5["channel_bones"]))),
-            frame_numbers=np.zeros(0, dtype=np.int64),
+            h5, skel, channels=np.zeros((0, c0)), frame_numbers=np.zeros(0, dtype=np.int64)
         )
-        return Segments(
-            length=int(attrs["length"]),
-            blend=int(attrs["blend"]),
-            fps=checked_fps(h5),
-            clip_names=str_list(h5["clip_names"]),
-            clip_files=str_list(h5["clip_files"]),
-            clip_sha256=str_list(h5["clip_sha256"]),
-            clip_offset=h5["clip_offset"][()],
-            seg_clip=h5["segment_clip"][()],
-            seg_start=h5["segment_start"][()],
-            seg_stop=h5["segment_stop"][()],
-            joint_names=str_list(h5["joint_names"]),
-            parents=h5["parents"][()],
-            root_translation=frame_data("root_translation"),
-            local_rotations=frame_data("local_rotations"),
-            positions=frame_data("positions"),
+        seg = Segments(
+            length=length,
+            blend=blend,
+            fps=attr_float(h5, "fps", positive=True),
+            clip_names=names,
+            clip_files=texts(h5, "clip_files", c),
+            clip_sha256=texts(h5, "clip_sha256", c),
+            clip_offset=offset.astype(np.int64),
+            seg_clip=seg_clip.astype(np.int64),
+            seg_start=seg_start.astype(np.int64),
+            seg_stop=seg_stop.astype(np.int64),
+            joint_names=list(rig.names),
+            parents=rig.parents,
+            root_translation=frame_data("root_translation", (t, 3)),
+            local_rotations=frame_data("local_rotations", (t, j, 4)),
+            positions=frame_data("positions", (t, j, 3)),
             asf_text=asf,
-            skeleton_sha256=str(attrs["skeleton_sha256"]),
-            meters_per_unit=float(attrs["meters_per_unit"]),
+            skeleton_sha256=attr_text(h5, "skeleton_sha256"),
+            meters_per_unit=attr_float(h5, "meters_per_unit", positive=True),
             amc_template=template,
-            fingerprint=str(attrs["fingerprint"]),
+            fingerprint=attr_text(h5, "fingerprint"),
             path=str(path),
             clip_subjects=(
-                str_list(h5["clip_subjects"])
-                if "clip_subjects" in h5
-                else [""] * len(h5["clip_names"])
+                texts(h5, "clip_subjects", c, names=True) if "clip_subjects" in h5 else [""] * c
             ),
             clip_mirrored=(
-                h5["clip_mirrored"][()].astype(bool)
+                array(h5, "clip_mirrored", BOOL, (c,), lo=0, hi=1).astype(bool)
                 if "clip_mirrored" in h5
-                else np.zeros(len(h5["clip_names"]), dtype=bool)
+                else np.zeros(c, dtype=bool)
             ),
             # labels are small (T × 4 bytes) and the graph needs them: always read
-            contacts=h5["contacts"][()].astype(bool) if "contacts" in h5 else None,
+            contacts=(
+                array(h5, "contacts", BOOL, (t, 2, 2), lo=0, hi=1).astype(bool)
+                if "contacts" in h5
+                else None
+            ),
+        )
+    seg.__dict__.update(skeleton=skel, rig=rig)  # parsed above: the cached properties
+    return seg
+
+
+def _check_cuts(h5, seg_clip, start, stop, clip_frames, blend: int) -> None:
+    """Segments numbered clip by clip, each within its clip and at least ``@blend`` frames long
+    (a transition blends a segment's last Nb frames)."""
+    if seg_clip.size == 0:
+        raise bad(h5, "at least one segment", "none")
+    if np.any(np.diff(seg_clip) < 0):
+        raise bad(h5, "segment_clip numbered clip by clip (non-decreasing)", "it decreasing")
+    wrong = (stop > clip_frames[seg_clip]) | (stop - start < blend)
+    if wrong.any():
+        i = int(np.flatnonzero(wrong)[0])
+        raise bad(
+            h5,
+            f"segments within their clip's frames and ≥ @blend = {blend} frames long",
+            f"segment {i}: frames {int(start[i])}…{int(stop[i])} of clip {int(seg_clip[i])} "
+            f"({int(clip_frames[seg_clip[i]])} frames)",
         )

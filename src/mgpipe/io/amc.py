@@ -86,7 +86,8 @@ def _amc_header(lines: list[str], path: str) -> tuple[list[str], str, int]:
     raise InputError(path, len(lines), "expected at least one frame", "found the end of the file")
 
 
-def _channel_layout(order: list[str], skeleton: Skeleton) -> tuple[list[str], list[str]]:
+def channel_layout(order: list[str], skeleton: Skeleton) -> tuple[list[str], list[str]]:
+    """The channel columns (bone, dof) of frames naming the bones in ``order``."""
     cb: list[str] = []
     cd: list[str] = []
     for b in order:
@@ -138,7 +139,7 @@ def _parse_amc_fast(lines: list[str], start: int, skeleton: Skeleton, path: str)
     channels = np.concatenate(cols, axis=1) if cols else np.zeros((n, 0))
     if not np.isfinite(channels).all():
         return None
-    cb, cd = _channel_layout(order, skeleton)
+    cb, cd = channel_layout(order, skeleton)
     return Motion(
         channels=channels, channel_bones=cb, channel_dofs=cd, bone_order=order, frame_numbers=frames
     )
@@ -228,7 +229,7 @@ def _parse_amc_careful(lines: list[str], start: int, skeleton: Skeleton, path: s
     close_frame(len(lines), "the end of the file")
     if order is None:
         order = list(current)
-    cb, cd = _channel_layout(order, skeleton)
+    cb, cd = channel_layout(order, skeleton)
     channels = np.array([[v for b in order for v in row[b]] for row in rows], dtype=np.float64)
     return Motion(
         channels=channels.reshape(len(rows), len(cb)),
@@ -261,7 +262,7 @@ def format_amc_head(motion: Motion) -> bytes:
     head = "\n".join(
         header + [":FULLY-SPECIFIED", ":RADIANS" if motion.angle_unit == "rad" else ":DEGREES"]
     )
-    return (head + "\n").encode("ascii")
+    return (head + "\n").encode("utf-8")
 
 
 def format_amc_frames(motion: Motion, decimals: int | None = None) -> bytes:
@@ -278,20 +279,21 @@ def format_amc_frames(motion: Motion, decimals: int | None = None) -> bytes:
         at = 0
         for bone in motion.bone_order:
             k = motion.channel_bones.count(bone)
-            template += [bone.encode("ascii"), (0, at, at + k), b"\n"]
+            template += [bone.encode("utf-8"), (0, at, at + k), b"\n"]
             at += k
         return format_records(
             [(vals, decimals), (np.asarray(motion.frame_numbers, dtype=float)[:, None], 0)],
             template,
         )
     parts = ["%d"] + [
-        bone + " %.10g" * motion.channel_bones.count(bone) for bone in motion.bone_order
+        bone.replace("%", "%%") + " %.10g" * motion.channel_bones.count(bone)
+        for bone in motion.bone_order
     ]
     frame_fmt = "\n".join(parts) + "\n"
     table = np.empty((n, vals.shape[1] + 1), dtype=object)
     table[:, 0] = motion.frame_numbers.astype(np.int64).tolist() if n else []
     table[:, 1:] = vals.tolist() if n else []
-    return ((frame_fmt * n) % tuple(table.ravel().tolist())).encode("ascii")
+    return ((frame_fmt * n) % tuple(table.ravel().tolist())).encode("utf-8")
 
 
 def write_amc(path: str | os.PathLike, motion: Motion, decimals: int | None = None) -> None:

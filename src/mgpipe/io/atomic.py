@@ -25,6 +25,7 @@ from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 
 from ..core.errors import InputError
+from .limits import format_size
 
 _FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
 
@@ -212,17 +213,9 @@ def check_room(path: str | os.PathLike, nbytes: int, what: str) -> None:
         raise InputError(
             path,
             None,
-            f"expected room for {_size(nbytes)} ({what})",
-            f"found {_size(free)} free on {anc}",
+            f"expected room for {format_size(nbytes)} ({what})",
+            f"found {format_size(free)} free on {anc}",
         )
-
-
-def _size(n: float) -> str:
-    for unit in ("B", "KB", "MB", "GB", "TB"):
-        if n < 1000 or unit == "TB":
-            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
-        n /= 1000
-    return f"{n:.1f} PB"
 
 
 # --------------------------------------------------------------------------------------------

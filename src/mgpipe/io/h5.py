@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import math
 import os
 from collections.abc import Iterator
-from pathlib import Path
 
 import h5py
 import numpy as np
@@ -22,6 +22,7 @@ import numpy as np
 from .. import __version__
 from ..core.errors import InputError
 from .atomic import deferred_interrupt, write_bytes
+from .limits import check_memory, check_regular
 
 #: Layout version of every mgpipe HDF5 file (clip, segments, distances): 2 = every dataset chunked
 #: with fletcher32, strings fixed-length UTF-8 (docs/formats.md). Files of another version are
@@ -137,6 +138,23 @@ class H5Input:
     def corrupt(self, name: str, why: str) -> InputError:
         return InputError(self.path, None, f"corrupt dataset '{name}' ({why})", self.rebuild())
 
+    def foreign(self, name: str, what: str) -> InputError:
+        return InputError(
+            self.path,
+            None,
+            f"expected every object of this {self.kind} file stored inside it (mgpipe reads no "
+            "other file through an HDF5 file)",
+            f"found '{name}' is {what}: refused",
+        )
+
+    def oversized(self, name: str, found: str) -> InputError:
+        return InputError(
+            self.path,
+            None,
+            f"expected dataset '{name}' stored whole (mgpipe writes every chunk)",
+            f"found {found}; {self.rebuild()}",
+        )
+
     def __getitem__(self, name: str) -> CheckedDataset:
         try:
             obj = self.h5[name]
@@ -211,10 +229,25 @@ class CheckedDataset:
         self.attrs = CheckedAttrs(owner, ds.attrs, name)
 
     def __getitem__(self, key):
+        nbytes = self._selected_bytes(key)
+        if nbytes > 1 << 26:  # a large read: refused before HDF5 allocates it
+            check_memory(self.owner.path, nbytes, f"dataset '{self.name}'")
         try:
             return self.ds[key]
         except OSError as err:
             raise self.owner.corrupt(self.name, _reason(err)) from None
+
+    def _selected_bytes(self, key) -> int:
+        """Bytes a read of ``key`` returns: the whole dataset, or a slice of its rows."""
+        shape = self.ds.shape or ()
+        first = key[0] if isinstance(key, tuple) and len(key) == 1 else key
+        if isinstance(key, tuple) and not key or key is Ellipsis:
+            count = math.prod(shape)
+        elif isinstance(first, slice) and shape:
+            count = len(range(*first.indices(shape[0]))) * math.prod(shape[1:])
+        else:
+            return 0
+        return count * self.ds.dtype.itemsize
 
     def __array__(self, dtype=None, copy=None):
         a = self[()]
@@ -245,22 +278,7 @@ def open_h5(path: str | os.PathLike, fmt: str, kind: str, made_by: str) -> H5Inp
     attributes (one clear error); see ``H5Input``."""
     what = f"a {kind} HDF5 file (from '{made_by}')"
     rule = RULES.get(fmt, made_by.split()[-1])
-    try:
-        h5 = h5py.File(path, "r")
-    except FileNotFoundError:
-        raise InputError(path, None, f"expected {what}", "found no such file") from None
-    except IsADirectoryError:
-        raise InputError(path, None, f"expected {what}", "found a folder") from None
-    except OSError:
-        hint = (
-            ""
-            if not Path(path).is_file()
-            else f"; if mgpipe made it, rebuild it (snakemake --forcerun {rule})"
-        )
-        raise InputError(
-            path, None, f"expected {what}", f"found something HDF5 cannot open{hint}"
-        ) from None
-    checked = H5Input(h5, str(path), kind, rule)
+    checked = _open_checked(path, what, kind, rule)
     try:
         found = checked.attrs.get("format")
         if found != fmt:
@@ -276,9 +294,81 @@ def open_h5(path: str | os.PathLike, fmt: str, kind: str, made_by: str) -> H5Inp
                 f"found {version}; {checked.rebuild()}",
             )
     except BaseException:
+        checked.close()
+        raise
+    return checked
+
+
+def _open_checked(path: str | os.PathLike, what: str, kind: str, rule: str) -> H5Input:
+    """The file open for reading once it is a regular file HDF5 can open whose every object
+    lives inside it (``check_contained``)."""
+    check_regular(path, what)
+    try:
+        h5 = h5py.File(path, "r")
+    except OSError:
+        hint = f"; if mgpipe made it, rebuild it (snakemake --forcerun {rule})"
+        raise InputError(
+            path, None, f"expected {what}", f"found something HDF5 cannot open{hint}"
+        ) from None
+    checked = H5Input(h5, str(path), kind, rule)
+    try:
+        check_contained(checked)
+    except BaseException:
         h5.close()
         raise
     return checked
+
+
+def open_any_h5(path: str | os.PathLike) -> H5Input:
+    """Any HDF5 file (``mgpipe info``, a source of ``metrics``), checked as ``open_h5`` checks
+    one but for its format: its ``kind`` is the ``@format`` found."""
+    h5 = _open_checked(path, "an HDF5 file", "HDF5", "its rule")
+    fmt = h5.attrs.get("format")
+    fmt = fmt.decode("utf-8", "replace") if isinstance(fmt, bytes) else str(fmt)
+    h5.kind, h5.rule = fmt.removeprefix("mgpipe-"), RULES.get(fmt, "its rule")
+    return h5
+
+
+def check_contained(h5: H5Input) -> None:
+    """Refuse what would make HDF5 read another file or more than this one holds, before any
+    value is read: a link that is not a hard link (external: another file; soft: maybe a loop),
+    a dataset with external raw storage (its bytes in another file: ``/etc/passwd`` as a bone
+    name) or a virtual layout (mapped from other files), and a dataset declaring more data than
+    is stored (chunks missing, read as fill values: a 1 MB file declaring 10**12 frames) or a
+    chunk larger than the memory left."""
+    links: list[tuple[str, object]] = []
+    h5.h5.visititems_links(lambda name, link: links.append((name, link)))  # raising inside breaks
+    for name, link in links:
+        if not isinstance(link, h5py.HardLink):
+            what = {h5py.ExternalLink: "an external link (to another file)"}.get(
+                type(link), "a soft link"
+            )
+            raise h5.foreign(name, what)
+        obj = h5.h5.get(name)
+        if isinstance(obj, h5py.Dataset):
+            _check_storage(h5, name, obj)
+
+
+def _check_storage(h5: H5Input, name: str, ds: h5py.Dataset) -> None:
+    plist = ds.id.get_create_plist()
+    layout = plist.get_layout()
+    if layout == h5py.h5d.VIRTUAL:
+        raise h5.foreign(name, "a virtual dataset (mapped from other files)")
+    if plist.get_external_count():
+        raise h5.foreign(name, "a dataset with external storage (its bytes in another file)")
+    item = ds.id.get_type().get_size()
+    declared = math.prod(ds.shape or ()) * item if ds.shape is not None else 0
+    if declared == 0:
+        return
+    if layout == h5py.h5d.CHUNKED:
+        chunks = ds.chunks
+        need = math.prod(-(-k // c) for k, c in zip(ds.shape, chunks))
+        have = ds.id.get_num_chunks()
+        check_memory(h5.path, math.prod(chunks) * item, f"each chunk of dataset '{name}'")
+        if have < need:
+            raise h5.oversized(name, f"{have} of its {need} chunks stored")
+    elif layout == h5py.h5d.CONTIGUOUS and ds.id.get_storage_size() < declared:
+        raise h5.oversized(name, f"{ds.id.get_storage_size()} of its {declared} bytes stored")
 
 
 def finite_array(h5: H5Input, name: str) -> np.ndarray:

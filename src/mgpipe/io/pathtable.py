@@ -7,11 +7,11 @@ Written by ``mgpipe synthesize`` (rows from ``synth.writer.path_rows``) and read
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import numpy as np
 
 from ..core.errors import InputError
+from .limits import read_input
 
 PATH_COLUMNS = (
     "step",
@@ -87,15 +87,7 @@ def read_path(path: str | os.PathLike) -> list[dict[str, object]]:
 
 def _lines(path: str | os.PathLike) -> list[str]:
     """The file's lines (no final empty one), or the one-line error of a file that is not text."""
-    what = "expected a path.tsv from 'mgpipe synthesize'"
-    try:
-        raw = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise InputError(path, None, what, "found no such file") from None
-    except IsADirectoryError:
-        raise InputError(path, None, what, "found a folder") from None
-    except OSError as err:
-        raise InputError(path, None, what, f"found it unreadable ({err.strerror})") from None
+    raw = read_input(path, "a path.tsv from 'mgpipe synthesize'")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as e:

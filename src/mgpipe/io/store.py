@@ -18,20 +18,29 @@ from ..core.errors import InputError
 from ..core.skeleton import Motion, Skeleton
 from ..motion.kinematics import Rig, forward_kinematics, motion_to_pose
 from ..motion.retarget import plan_retarget, retarget_motion
-from .amc import parse_amc
+from .amc import channel_layout, parse_amc
 from .asf import parse_asf, parse_asf_text
 from .h5 import (
     FORMAT_VERSION,
-    RULES,
     H5Input,
     checked_fps,
-    finite_array,
+    open_any_h5,
     open_h5,
-    str_list,
-    str_scalar,
     string_array,
     write_dataset,
     write_h5,
+)
+from .h5layout import (
+    FLOAT,
+    INT,
+    array,
+    attr_choice,
+    attr_float,
+    attr_int,
+    attr_text,
+    bad,
+    text,
+    texts,
 )
 from .textinput import file_sha256, too_large
 
@@ -50,19 +59,55 @@ def write_amc_layout(h5: h5py.Group, motion: Motion) -> None:
 
 
 def read_amc_layout(
-    h5: h5py.Group, channels: np.ndarray, frame_numbers: np.ndarray, path: str = ""
+    h5: H5Input,
+    skeleton: Skeleton,
+    channels: np.ndarray,
+    frame_numbers: np.ndarray,
+    path: str = "",
 ) -> Motion:
-    """A Motion in the stored layout (``@angle_unit`` of the file) holding the given values."""
+    """A Motion in the stored layout (``@angle_unit`` of the file) holding the given values,
+    checked against ``skeleton``: the bone order names each of its bones with dofs once, the
+    channel columns are those bones' dofs in that order, and the header lines are comments."""
+    order = texts(h5, "amc_bone_order")
+    if sorted(order) != sorted(skeleton.amc_bones):
+        raise bad(
+            h5,
+            f"amc_bone_order naming each of the {len(skeleton.amc_bones)} bones with dofs of the "
+            "stored ASF once",
+            f"{len(order)} names ({', '.join(order[:3])[:60]}…)",
+        )
+    bones = texts(h5, "channel_bones")
+    dofs = texts(h5, "channel_dofs", len(bones))
+    if (bones, dofs) != channel_layout(order, skeleton):
+        raise bad(h5, "channel_bones and channel_dofs of the bone order's dofs", "others")
+    if channels.shape[1:] != (len(bones),):
+        raise bad(h5, f"channels of {len(bones)} columns", f"shape {channels.shape}")
+    header = texts(h5, "amc_header")
+    wrong = [h for h in header if not h.startswith("#") or "\n" in h or "\r" in h]
+    if wrong:
+        raise bad(h5, "amc_header lines that are '#' comments", f"{wrong[0]!r:.60}")
     return Motion(
         channels=channels,
-        channel_bones=str_list(h5["channel_bones"]),
-        channel_dofs=str_list(h5["channel_dofs"]),
-        bone_order=str_list(h5["amc_bone_order"]),
+        channel_bones=bones,
+        channel_dofs=dofs,
+        bone_order=order,
         frame_numbers=frame_numbers,
-        angle_unit=str(h5.attrs["angle_unit"]),
-        header=str_list(h5["amc_header"]),
+        angle_unit=attr_choice(h5, "angle_unit", ("deg", "rad")),
+        header=header,
         path=path,
     )
+
+
+def check_rig(h5: H5Input, rig: Rig) -> None:
+    """``joint_names`` and ``parents`` are the stored ASF's hierarchy (so the parents are in
+    range and acyclic, and the frame arrays' joints are the skeleton's)."""
+    j = rig.n_joints
+    names = texts(h5, "joint_names", j)
+    if names != list(rig.names):
+        raise bad(h5, f"joint_names of the stored ASF ({', '.join(rig.names[:3])}, …)", "others")
+    parents = array(h5, "parents", INT, (j,))
+    if not np.array_equal(parents, rig.parents):
+        raise bad(h5, "parents of the stored ASF's hierarchy", f"{parents[:6].tolist()}…")
 
 
 def write_clip(
@@ -190,45 +235,47 @@ def open_clip_file(path: str | os.PathLike) -> H5Input:
 
 
 def read_clip(path: str | os.PathLike) -> Clip:
+    """A clip file, its whole layout checked (docs/formats.md, Clip): every dataset's dtype and
+    shape against the stored ASF and ``@n_frames``, the values finite, the attributes typed."""
     with open_clip_file(path) as h5:
-        attrs = h5.attrs
-        skel = parse_asf_text(str_scalar(h5["skeleton/asf"]), f"{path}:/skeleton/asf")
-        skel.path = str(attrs["source_asf"])
+        skel = parse_asf_text(text(h5, "skeleton/asf"), f"{path}:/skeleton/asf")
+        if attr_text(h5, "skeleton_sha256") != skel.sha256:
+            raise bad(h5, "@skeleton_sha256 of the stored ASF", "another")
+        skel.path = attr_text(h5, "source_asf")
+        rig = Rig.from_skeleton(skel)
+        check_rig(h5, rig)
+        n, j = attr_int(h5, "n_frames", 1), rig.n_joints
+        c = len(h5["channel_bones"])
         motion = read_amc_layout(
             h5,
-            channels=h5["channels"][()],
-            frame_numbers=h5["frame_numbers"][()],
-            path=str(attrs["source_amc"]),
+            skel,
+            channels=array(h5, "channels", FLOAT, (n, c), finite=True),
+            frame_numbers=array(h5, "frame_numbers", INT, (n,)),
+            path=attr_text(h5, "source_amc"),
         )
+        attr_float(h5, "meters_per_unit", positive=True)
         return Clip(
-            name=str(attrs["name"]),
+            name=attr_text(h5, "name", name=True),
             skeleton=skel,
             motion=motion,
-            positions=finite_array(h5, "positions"),
-            root_translation=finite_array(h5, "root_translation"),
-            local_rotations=finite_array(h5, "local_rotations"),
-            joint_names=str_list(h5["joint_names"]),
-            fps=checked_fps(h5),
-            source_sha256=str(attrs["source_sha256"]),
-            skeleton_sha256=str(attrs["skeleton_sha256"]),
+            positions=array(h5, "positions", FLOAT, (n, j, 3), finite=True),
+            root_translation=array(h5, "root_translation", FLOAT, (n, 3), finite=True),
+            local_rotations=array(h5, "local_rotations", FLOAT, (n, j, 4), finite=True),
+            joint_names=list(rig.names),
+            fps=attr_float(h5, "fps", positive=True),
+            source_sha256=attr_text(h5, "source_sha256"),
+            skeleton_sha256=skel.sha256,
             path=str(path),
-            subject=str(attrs.get("subject", subject_of(str(attrs["source_asf"])))),
-            recorded_asf_sha256=str(attrs.get("recorded_asf_sha256", attrs["skeleton_sha256"])),
-            root_scale=float(attrs.get("root_scale", 1.0)),
+            subject=attr_text(h5, "subject", subject_of(skel.path), name=True),
+            recorded_asf_sha256=attr_text(h5, "recorded_asf_sha256", skel.sha256),
+            root_scale=attr_float(h5, "root_scale", positive=True, default=1.0),
         )
 
 
 def describe(path: str | os.PathLike) -> str:
     """A readable summary of any mgpipe HDF5 file (of any layout version)."""
-    try:
-        raw = h5py.File(path, "r")
-    except (FileNotFoundError, IsADirectoryError, OSError):
-        raise InputError(
-            path, None, "expected an HDF5 file", "found none that HDF5 can open"
-        ) from None
-    fmt = raw.attrs.get("format")
-    fmt = fmt.decode() if isinstance(fmt, bytes) else str(fmt)
-    h5 = H5Input(raw, str(path), fmt.removeprefix("mgpipe-"), RULES.get(fmt, "its rule"))
+    h5 = open_any_h5(path)
+    fmt, raw = f"mgpipe-{h5.kind}", h5.h5
     lines = [f"{path}"]
     with h5:
         for key, value in sorted(h5.attrs.items()):

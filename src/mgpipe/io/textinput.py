@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import InputError, shorten
+from .limits import read_input
 
 
 def _an(kind: str) -> str:
@@ -24,21 +25,11 @@ def _an(kind: str) -> str:
 
 
 def read_text(path: str | os.PathLike, kind: str) -> str:
-    """The file's text (a UTF-8 BOM dropped), or one InputError: missing, a folder, unreadable,
-    or binary (not UTF-8, or a NUL byte), the latter naming the line where it starts."""
+    """The file's text (a UTF-8 BOM dropped), or one InputError: missing, a folder, not a regular
+    file (a device or a pipe may never end: ``limits.read_input``), unreadable, or binary (not
+    UTF-8, or a NUL byte), the latter naming the line where it starts."""
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise InputError(
-            p, None, f"expected an existing {kind} file", "found no such file"
-        ) from None
-    except IsADirectoryError:
-        raise InputError(p, None, f"expected {_an(kind)} file", "found a folder") from None
-    except OSError as err:
-        raise InputError(
-            p, None, f"expected a readable {kind} file", f"found {err.strerror or err}"
-        ) from None
+    raw = read_input(p, f"{_an(kind)} file")
     if raw.startswith(b"\xef\xbb\xbf"):
         raw = raw[3:]
     try:
