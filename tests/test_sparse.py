@@ -141,6 +141,7 @@ def test_shards_merge_to_the_single_run(synthetic, tmp_path, capsys):
             assert sorted(f1) == sorted(f2)
             for k in f1:
                 np.testing.assert_array_equal(f1[k][()], f2[k][()])
+        assert merged.read_bytes() == full.read_bytes()  # "the file one job writes" (issue 23)
         assert main(["merge-distances", str(parts[0]), str(parts[2]), "-o", str(merged)]) == 2
         assert "shards 1…3 of 3" in capsys.readouterr().err
 

@@ -125,9 +125,10 @@ properties:
         enum: [auto, dense, sparse]
         default: auto
       shards:
-        description: split the stage into this many jobs over the rows, merged by one more job
+        description: split the stage into this many jobs over the rows (at most 1000, mgpipe.graph.blocks.MAX_SHARDS), merged by one more job
         type: integer
         minimum: 1
+        maximum: 1000
         default: 1
       keep_quantile:
         description: sparse; keep every pair under this quantile of the sampled distances (must cover graph.threshold)

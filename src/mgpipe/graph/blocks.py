@@ -7,6 +7,7 @@ single run, so a shard computes exactly the single run's entries) and run them h
 from __future__ import annotations
 
 import os
+import re
 import sys
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -77,17 +78,20 @@ def shard_slice(count: int, shard: tuple[int, int] | None) -> slice:
     return slice((k - 1) * count // s, k * count // s)
 
 
+#: Most shards a run may be cut into (``--shard K/S``, the workflow's ``distance.shards``): each
+#: is a job, and a shard beyond the row blocks is an empty file; more is a mistake, not a plan.
+MAX_SHARDS = 1000
+_SHARD = re.compile(r"([0-9]{1,18})/([0-9]{1,18})")
+
+
 def parse_shard(shard: str | None) -> tuple[int, int] | None:
-    """``"K/S"`` (1 ≤ K ≤ S) → (K, S); ``None`` → None (a single run)."""
+    """``"K/S"`` (ASCII digits, 1 ≤ K ≤ S ≤ MAX_SHARDS) → (K, S); ``None`` → None (one run)."""
     if shard is None:
         return None
-    k, sep, s = shard.partition("/")
-    try:
-        kk, ss = int(k), int(s)
-    except ValueError:
-        kk = ss = 0
-    if not sep or not (1 <= kk <= ss):
+    m = _SHARD.fullmatch(shard.strip())
+    kk, ss = (int(m.group(1)), int(m.group(2))) if m else (0, 0)
+    if not (1 <= kk <= ss <= MAX_SHARDS):
         raise InputError.of_param(
-            "shard", "expected --shard K/S with 1 ≤ K ≤ S", f"found {shard!r}"
+            "shard", f"expected --shard K/S with 1 ≤ K ≤ S ≤ {MAX_SHARDS}", f"found {shard!r}"
         )
     return kk, ss

@@ -12,13 +12,12 @@ import os
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 
-import h5py
 import numpy as np
 
 from ..core.errors import InputError
 from ..io.atomic import atomic_path, check_room, deferred_interrupt
 from .blocks import ordered_blocks, progress_bar, shard_label, shard_slice
-from .distances_file import check_distances, chunk_rows, write_header
+from .distances_file import DenseWriter, check_distances, header, open_dense, write_attrs
 from .metrics import DEFAULT_METRIC
 from .plan import DistancePlan
 from .segments import Segments
@@ -64,6 +63,18 @@ def dense_spans(plan: DistancePlan, rows: int | None, shard: tuple[int, int] | N
     rows = rows or plan.default_rows()
     spans = [(a, min(a + rows, plan.n)) for a in range(0, plan.n, rows)]
     return spans[shard_slice(len(spans), shard)]
+
+
+def span_rows(plan: DistancePlan, rows: int | None, shard: tuple[int, int] | None):
+    """The rows ``[lo, hi)`` a shard holds: those of its spans, or, for a shard with none (more
+    shards than row blocks), the empty range where its rows would start."""
+    spans = dense_spans(plan, rows, shard)
+    if spans:
+        return spans[0][0], spans[-1][1]
+    step = rows or plan.default_rows()
+    count = -(-plan.n // step)
+    at = shard_slice(count, shard).start * step
+    return min(at, plan.n), min(at, plan.n)
 
 
 def iter_blocks(
@@ -124,31 +135,26 @@ def write_distances(
     weights = dict(weights or {})
     plan = DistancePlan(seg, metric, weights)
     n = plan.n
-    spans = dense_spans(plan, rows, shard)
-    lo, hi = (spans[0][0], spans[-1][1]) if spans else (0, 0)
+    lo, hi = span_rows(plan, rows, shard)
     dmin, dmax = np.inf, -np.inf
     matrices = 2 if plan.raw_units is not None else 1
     check_room(
         path, matrices * 8 * (hi - lo) * n + (1 << 20), f"{matrices} {hi - lo}×{n} float64 matrices"
     )
-    chunks = (min(chunk_rows(n), max(hi - lo, 1)), max(n, 1))
     # on disk, not in memory (N² is large): the room is checked above; Ctrl-C waits for a block
     with atomic_path(path) as tmp, deferred_interrupt() as interrupt:
-        with h5py.File(tmp, "w", rdcc_nbytes=64 << 20, rdcc_nslots=10007) as h5:
-            write_header(h5, plan, seg, weights, "dense", shard)
-            h5.attrs["row_start"], h5.attrs["row_stop"] = lo, hi
-            kw = {"dtype": "f8", "track_times": False, "fletcher32": True, "chunks": chunks}
-            ds = h5.create_dataset("distances", shape=(hi - lo, n), **kw)
-            raw = h5.create_dataset("raw", shape=(hi - lo, n), **kw) if matrices == 2 else None
-            if raw is not None:
-                h5.attrs["raw_units"] = plan.raw_units
-                h5.attrs["raw_scale"] = plan.kernel.raw_scale
+        with open_dense(tmp) as h5:
+            attrs = header(plan, seg, weights, "dense", shard)
+            attrs.update(row_start=lo, row_stop=hi)
+            if matrices == 2:
+                attrs.update(raw_units=plan.raw_units, raw_scale=plan.kernel.raw_scale)
+            write_attrs(h5, attrs)
+            out = DenseWriter(h5, n, lo, hi, raw=matrices == 2)
             for a, b, d, r in iter_blocks(plan, rows, progress, shard, threads):
-                ds[a - lo : b - lo] = d
-                if raw is not None:
-                    raw[a - lo : b - lo] = r
+                out.add(a, b, d, *([r] if matrices == 2 else []))
                 dmin, dmax = min(dmin, float(d.min())), max(dmax, float(d.max()))
                 interrupt.check()
+            out.close()
     return {
         "segments": n,
         "rows": (lo, hi),

@@ -14,6 +14,8 @@ import numpy as np
 
 from ..core.errors import InputError
 from ..io.h5 import FORMAT_VERSION, H5Input, open_h5
+from ..io.h5layout import FLOAT, attr_choice, attr_int, attr_text, bad, declared
+from .blocks import MAX_SHARDS
 from .sparse_layout import read_sparse
 
 if TYPE_CHECKING:
@@ -58,27 +60,114 @@ def chunk_rows(n: int) -> int:
     return min(rows, max(n, 1))
 
 
-def write_header(
-    h5: h5py.File,
+def header(
     plan: DistancePlan,
     seg: Segments,
     weights: Mapping[str, float],
     layout: str,
     shard: tuple[int, int] | None,
-) -> None:
+) -> dict[str, Any]:
     """Attributes shared by both layouts (docs/formats.md, Distances)."""
-    a_ = h5.attrs
-    a_["format"] = DISTANCES_FORMAT
-    a_["format_version"] = FORMAT_VERSION
-    a_["layout"] = layout
-    a_["metric"] = plan.metric
-    a_["units"] = plan.units
-    a_["blend"] = seg.blend
-    a_["length"] = seg.length
-    a_["segments"] = plan.n
-    a_["shard"], a_["shards"] = shard or (1, 1)
-    a_["segments_fingerprint"] = seg.fingerprint
-    a_["weights"] = ",".join(f"{k}={v:g}" for k, v in sorted(weights.items()))
+    k, s = shard or (1, 1)
+    return {
+        "format": DISTANCES_FORMAT,
+        "format_version": FORMAT_VERSION,
+        "layout": layout,
+        "metric": plan.metric,
+        "units": plan.units,
+        "blend": seg.blend,
+        "length": seg.length,
+        "segments": plan.n,
+        "shard": k,
+        "shards": s,
+        "segments_fingerprint": seg.fingerprint,
+        "weights": ",".join(f"{k}={v:g}" for k, v in sorted(weights.items())),
+    }
+
+
+def write_attrs(h5: h5py.File, attrs: Mapping[str, Any]) -> None:
+    """All of a file's attributes at once, by name, before any dataset: the order is part of the
+    bytes, so a merge of shards writes the very file one run writes."""
+    for k in sorted(attrs):
+        h5.attrs[k] = attrs[k]
+
+
+class DenseWriter:
+    """The dense matrices' rows ``[lo, hi)`` streamed into ``h5`` in whole chunks, in row order,
+    each chunk of ``distances`` then its ``raw`` one, with no chunk cache: the file's bytes depend
+    only on the rows, not on how they arrive (row blocks of any size, a shard, a merge), so a
+    merge of shards writes the very file one run writes."""
+
+    def __init__(self, h5: h5py.File, n: int, lo: int, hi: int, raw: bool) -> None:
+        self.rows = min(chunk_rows(n), max(hi - lo, 1))
+        kw = {"dtype": "f8", "track_times": False, "fletcher32": True}
+        kw.update(chunks=(self.rows, max(n, 1)), maxshape=(None if hi == lo else hi - lo, n))
+        names = ("distances", "raw") if raw else ("distances",)
+        self.sets = [h5.create_dataset(k, shape=(hi - lo, n), **kw) for k in names]
+        self.lo, self.next, self.done = lo, lo, lo
+        self.pending: list[list[np.ndarray]] = [[] for _ in self.sets]
+
+    def add(self, a: int, b: int, *blocks: np.ndarray) -> None:
+        """Rows ``[a, b)`` (the next ones) of each matrix, in the order the datasets were made."""
+        if a != self.next or len(blocks) != len(self.sets):
+            raise ValueError(f"rows {a}:{b} out of order (next {self.next})")
+        for buf, blk in zip(self.pending, blocks):
+            buf.append(blk)
+        self.next = b
+        while self.next - self.done >= self.rows:
+            self._flush(self.rows)
+
+    def close(self) -> None:
+        """Write what is left (the last, short chunk)."""
+        if self.next > self.done:
+            self._flush(self.next - self.done)
+
+    def _flush(self, count: int) -> None:
+        at = self.done - self.lo
+        for k, ds in enumerate(self.sets):
+            rows = (
+                np.concatenate(self.pending[k]) if len(self.pending[k]) > 1 else self.pending[k][0]
+            )
+            ds[at : at + count] = rows[:count]
+            self.pending[k] = [rows[count:]] if rows.shape[0] > count else []
+        self.done += count
+
+
+def open_dense(path: str | os.PathLike) -> h5py.File:
+    """A dense file open for ``DenseWriter`` (no chunk cache: chunks land in write order)."""
+    return h5py.File(path, "w", rdcc_nbytes=0)
+
+
+def read_header(h5: H5Input) -> dict[str, Any]:
+    """The typed attributes of a distances file or shard, checked (docs/formats.md)."""
+    layout = attr_choice(h5, "layout", ("dense", "csr"), default="dense")
+    n = attr_int(h5, "segments", 0, default=None)
+    if n is None:  # files before @segments: the matrix says
+        n = int(h5["distances"].shape[0]) if "distances" in h5 else 0
+    shards = attr_int(h5, "shards", 1, MAX_SHARDS, default=1)
+    return {
+        "layout": layout,
+        "segments": n,
+        "shards": shards,
+        "shard": attr_int(h5, "shard", 1, shards, default=1),
+        "metric": attr_text(h5, "metric"),
+        "units": attr_text(h5, "units"),
+        "blend": attr_int(h5, "blend", 1),
+        "segments_fingerprint": attr_text(h5, "segments_fingerprint"),
+    }
+
+
+def dense_rows(h5: H5Input, n: int, complete: bool) -> tuple[int, int]:
+    """The rows a dense file holds (``@row_start``, ``@row_stop``; all N for a complete file),
+    with ``distances`` (and ``raw``) declared as those rows of N floats."""
+    start = attr_int(h5, "row_start", 0, n, default=0)
+    stop = attr_int(h5, "row_stop", start, n, default=n)
+    if complete and (start, stop) != (0, n):
+        raise bad(h5, f"rows 0…{n} in a complete file", f"rows {start}…{stop}")
+    for name in ("distances", "raw"):
+        if name == "distances" or name in h5:
+            declared(h5, name, FLOAT, (stop - start, n))
+    return start, stop
 
 
 @dataclass
@@ -110,32 +199,27 @@ def open_distances(path: str | os.PathLike) -> DistanceFile:
     """Open a complete distances file of either layout and check it (clear error otherwise)."""
     h5 = open_h5(path, DISTANCES_FORMAT, "distances", "mgpipe distances")
     try:
-        a = h5.attrs
-        layout = str(a.get("layout", "dense"))
-        if int(a.get("shards", 1)) != 1:
+        head = read_header(h5)
+        layout, n = head["layout"], head["segments"]
+        if head["shards"] != 1:
             raise InputError(
                 path,
                 None,
                 "expected a complete distances file (join shards with 'mgpipe merge-distances')",
-                f"found shard {int(a['shard'])}/{int(a['shards'])}",
+                f"found shard {head['shard']}/{head['shards']}",
             )
         if layout == "csr":
-            dist: Any = read_sparse(h5, path)
-        elif layout == "dense":
-            dist = h5["distances"]  # missing or corrupt: the typed error with the rebuild hint
-            if dist.ndim != 2 or dist.shape[0] != dist.shape[1]:
-                raise InputError(
-                    path, None, "expected a square distances matrix", f"found shape {dist.shape}"
-                )
+            dist: Any = read_sparse(h5, path, n)
         else:
-            raise InputError(path, None, "expected @layout 'dense' or 'csr'", f"found {layout!r}")
+            dense_rows(h5, n, complete=True)
+            dist = h5["distances"]  # rows are read (and checked ≥ 0) by the stage
         return DistanceFile(
             h5,
             dist,
-            str(a["metric"]),
-            str(a["units"]),
-            int(a["blend"]),
-            str(a["segments_fingerprint"]),
+            head["metric"],
+            head["units"],
+            head["blend"],
+            head["segments_fingerprint"],
             str(path),
             layout,
         )

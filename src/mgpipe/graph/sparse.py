@@ -37,7 +37,7 @@ from scipy.spatial import cKDTree
 from ..core.errors import InputError
 from ..io.atomic import atomic_path
 from .blocks import ordered_blocks, progress_bar, shard_label, shard_slice
-from .distances_file import check_distances, sample_rows, write_header
+from .distances_file import check_distances, header, sample_rows, write_attrs
 from .metrics import DEFAULT_METRIC
 from .plan import DistancePlan
 from .segments import Segments
@@ -324,9 +324,7 @@ def _write(
     part = shard is not None and shard != (1, 1)
     with atomic_path(path) as tmp:
         with h5py.File(tmp, "w") as h5:
-            write_header(h5, plan, seg, weights, "csr", shard)
-            for k, v in params.items():
-                h5.attrs[k] = v
+            write_attrs(h5, {**header(plan, seg, weights, "csr", shard), **params})
             if part:
                 write_vector(h5, "rows", i.astype(np.int64))
                 ptr = None

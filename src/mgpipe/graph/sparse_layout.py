@@ -11,8 +11,8 @@ from typing import Any
 import h5py
 import numpy as np
 
-from ..core.errors import InputError
 from ..io.h5 import H5Input, write_dataset
+from ..io.h5layout import FLOAT, INT, array, attr_float, bad
 
 _CHUNK = 1 << 18  # entries per stored chunk of the CSR arrays (1–2 MB)
 _ARRAYS = ("indptr", "indices", "data", "natural", "sample_rows", "sample")
@@ -70,40 +70,37 @@ def write_arrays(h5, indptr, indices, data, natural, srows, sample) -> None:
     write_dataset(h5, "sample", sample.astype(np.float64), chunks=(rows, max(sample.shape[1], 1)))
 
 
-def read_sparse(h5: H5Input, path: str | os.PathLike) -> SparseDistances:
-    """A complete csr-layout file (checked) in memory."""
+def read_sparse(h5: H5Input, path: str | os.PathLike, n: int) -> SparseDistances:
+    """A complete csr-layout file of ``n`` segments (checked: docs/formats.md) in memory."""
     a = h5.attrs
     missing = [k for k in _ARRAYS if k not in h5]
     if missing:
         raise h5.missing(f"datasets {', '.join(missing)}")
-    n = int(a["segments"])
-    indptr, indices, data = h5["indptr"][()], h5["indices"][()], h5["data"][()]
-    natural, srows, sample = h5["natural"][()], h5["sample_rows"][()], h5["sample"][()]
-    ok = (
-        indptr.shape == (n + 1,)
-        and indptr[0] == 0
-        and indptr[-1] == indices.size == data.size
-        and np.all(np.diff(indptr) >= 0)
-        and (indices.size == 0 or (indices.min() >= 0 and indices.max() < n))
-        and natural.shape == (n,)
-        and sample.shape == (srows.size, n)
-    )
-    if not ok:
-        raise InputError(
-            path,
-            None,
-            f"expected CSR arrays for {n} segments (indptr N+1, indices/data of equal length)",
-            f"found indptr {indptr.shape}, indices {indices.shape}, data {data.shape}",
-        )
+    indptr = array(h5, "indptr", INT, (n + 1,), lo=0)
+    nnz = int(indptr[-1])
+    if indptr[0] != 0 or np.any(np.diff(indptr) < 0):
+        raise bad(h5, "indptr rising from 0", f"{indptr[:6].tolist()}…")
+    indices, data, natural, srows, sample = read_entries(h5, n, nnz)
     return SparseDistances(
         n=n,
-        indptr=indptr,
+        indptr=indptr.astype(np.int64),
         indices=indices,
         data=data,
-        radius=float(a["radius"]),
+        radius=attr_float(h5, "radius", lo=0.0),
         natural=natural,
         sample_rows=srows,
         sample=sample,
         path=str(path),
         attrs={k: a[k] for k in a},
     )
+
+
+def read_entries(h5: H5Input, n: int, nnz: int | None) -> tuple[np.ndarray, ...]:
+    """``indices``, ``data`` (``nnz`` of them; None: as stored), ``natural``, ``sample_rows`` and
+    ``sample`` of a csr file or shard, each checked: columns in range, distances finite ≥ 0."""
+    indices = array(h5, "indices", INT, (nnz,), lo=0, hi=n - 1).astype(np.int32)
+    data = array(h5, "data", FLOAT, (indices.size,), finite=True, lo=0.0)
+    natural = array(h5, "natural", FLOAT, (n,))
+    srows = array(h5, "sample_rows", INT, (None,), lo=0, hi=n - 1).astype(np.int64)
+    sample = array(h5, "sample", FLOAT, (srows.size, n))
+    return indices, data, natural, srows, sample

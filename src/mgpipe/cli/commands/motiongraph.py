@@ -6,7 +6,7 @@ import argparse
 import time
 
 from ...core.errors import InputError
-from ...graph.blocks import parse_shard
+from ...graph.blocks import MAX_SHARDS, parse_shard
 from ...graph.build import build_graph, format_summary
 from ...graph.distance import parse_weights, write_distances
 from ...graph.distances_file import open_distances
@@ -65,8 +65,8 @@ def _register_distances(sub: argparse._SubParsersAction) -> None:
         "--shard",
         default=None,
         metavar="K/S",
-        help="compute only the K-th of S shards of the rows (join the S files with "
-        "'mgpipe merge-distances': identical to one run)",
+        help=f"compute only the K-th of S shards of the rows, S ≤ {MAX_SHARDS} (join the S "
+        "files with 'mgpipe merge-distances': identical to one run)",
     )
     parser.add_argument(
         "--keep-quantile",
@@ -191,7 +191,8 @@ def _distances(args: argparse.Namespace) -> int:
             shard=shard,
             threads=args.threads,
         )
-        extra = f"range {info['min']:.4g}–{info['max']:.4g}"
+        lo, hi = info["rows"]
+        extra = f"range {info['min']:.4g}–{info['max']:.4g}" if hi > lo else "no rows"
     else:
         info = write_sparse(
             args.output,
