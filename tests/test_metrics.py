@@ -167,9 +167,10 @@ def test_real_walks_have_plausible_figures(walker_excerpts):
 def test_cli_metrics_table_and_json(walker_excerpts, capsys):
     asf, (a, b), tmp = walker_excerpts
     path = tmp / "p.tsv"
+    n = parse_amc(a, parse_asf(asf)).n_frames  # the rows tile the motion (one reader for all)
     path.write_text(
         "step\tnode\tclip\tsource_start\tsource_stop\toutput_start\toutput_stop\ttransition\n"
-        "0\t3\tx\t0\t30\t0\t30\t0\n1\t7\ty\t0\t20\t30\t50\t1\n"
+        f"0\t3\tx\t0\t30\t0\t30\t0\n1\t7\ty\t0\t{n - 30}\t30\t{n}\t1\n"
     )
     out = tmp / "m.json"
     assert (

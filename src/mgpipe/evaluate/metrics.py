@@ -289,12 +289,14 @@ def evaluate(
             report["sources"].append({"name": Path(s).name, **one(s)})
     rows = None
     if path is not None:
-        from ..io.pathtable import read_path
+        from ..io.pathtable import check_path_rows, read_path
 
-        rows = read_path(path)
+        n_out = parse_amc(output, skel).n_frames
+        rows = read_path(path, n_frames=n_out)
     out_labels = None
     if rows is not None and all(r["clip"] in labels for r in rows):
-        out_labels = path_contacts(rows, labels, parse_amc(output, skel).n_frames, fps)
+        check_path_rows(rows, path, clip_frames={k: len(v) for k, v in labels.items()})
+        out_labels = path_contacts(rows, labels, n_out, fps)
         report["contact_labels_output"] = "from the sources through path.tsv"
     else:
         report["contact_labels_output"] = "from the output's own positions"

@@ -21,6 +21,7 @@ import numpy as np
 from networkx.readwrite.graphml import GraphMLReader
 
 from ..core.errors import InputError
+from .limits import check_memory, check_regular
 
 _NS = "{http://graphml.graphdrawing.org/xmlns}"
 #: The edge keys ``graph_file.graphml_chunks`` declares: id → (name, type).
@@ -88,6 +89,8 @@ class GraphArrays:
 def read_graph_arrays(path: str | os.PathLike) -> GraphArrays:
     """The GraphML at ``path`` as arrays: the fast path for ``mgpipe graph``'s own layout, else
     networkx (whose errors, raised as ``InputError`` naming the file, are the ones a user sees)."""
+    size = check_regular(path, _WHAT).st_size  # a device or a pipe may never end
+    check_memory(path, size, _WHAT)
     try:
         return _read_own_layout(path)
     except (_Foreign, OSError):
@@ -143,9 +146,9 @@ def _float(v: Any) -> float:
 def _read_own_layout(path: str | os.PathLike) -> GraphArrays:
     with open(path, "rb") as fh:
         head, rest = _read_head(fh)
-        reader = GraphMLReader(node_type=int)
+        reader = GraphMLReader(node_type=str)
         try:  # networkx's own reading of the head: whatever it refuses, it refuses below
-            graphs = list(reader(string=head))
+            graphs = [_int_ids(g) for g in reader(string=head)]
             keys = {
                 k.get("id"): (k.get("attr.name"), k.get("attr.type"))
                 for k in reader.xml.findall(f"{_NS}key")
@@ -253,23 +256,40 @@ def _parse_edges(chunk: bytes, parts: list[list[np.ndarray]]) -> None:
     parts[4].append(cells[:, 4] == b"true")
 
 
+_WHAT = "a GraphML file (from 'mgpipe graph')"
+_ID = re.compile(r"-?[0-9]{1,19}")
+
+
+def _int_ids(graph: nx.Graph) -> nx.Graph:
+    """The graph with its node ids as ints: ASCII decimal only (``int()`` alone reads ``٣`` as
+    3, another script's digit, and ``1_0`` as 10); ValueError naming the first other id."""
+    bad = next((k for k in graph.nodes if not _ID.fullmatch(k)), None)
+    if bad is not None:
+        raise ValueError(bad)
+    return nx.relabel_nodes(graph, {k: int(k) for k in graph.nodes}, copy=True)
+
+
 def read_graph(path: str | os.PathLike) -> nx.DiGraph:
     """GraphML back with integer node ids (one clear error for a missing, malformed or foreign
-    file)."""
+    file, or one that is not a regular file)."""
+    check_regular(path, _WHAT)
     try:
-        return nx.read_graphml(path, node_type=int)
+        graph = nx.read_graphml(path, node_type=str)
     except FileNotFoundError:
-        raise InputError(
-            path, None, "expected a GraphML file (from 'mgpipe graph')", "found no such file"
-        ) from None
-    except ValueError:
-        raise InputError(
-            path, None, "expected node ids that are segment indices", "found a non-integer id"
-        ) from None
+        raise InputError(path, None, f"expected {_WHAT}", "found no such file") from None
     except Exception as err:  # networkx/lxml raise assorted types for malformed XML
         raise InputError(
             path,
             None,
             "expected a GraphML file (from 'mgpipe graph')",
             f"found unreadable content ({type(err).__name__})",
+        ) from None
+    try:
+        return _int_ids(graph)
+    except ValueError as err:
+        raise InputError(
+            path,
+            None,
+            "expected node ids that are segment indices (ASCII digits)",
+            f"found {str(err)[:40]!r}",
         ) from None

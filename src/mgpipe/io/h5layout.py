@@ -146,6 +146,8 @@ def _attr(h5: H5Input, key: str, default: object):
 
 def attr_text(h5: H5Input, key: str, default: object = _MISSING, name: bool = False) -> str:
     """A string attribute (``name``: a valid clip or subject name)."""
+    if default is not _MISSING and key not in h5.attrs:
+        return default  # type: ignore[return-value]
     v = _attr(h5, key, default)
     out = _decode(v, f"@{key}", h5)
     if name and (why := name_problem(out)) is not None:
@@ -157,6 +159,8 @@ def attr_int(
     h5: H5Input, key: str, lo: int | None = None, hi: int | None = None, default: object = _MISSING
 ) -> int:
     """An integer attribute within ``lo`` … ``hi``."""
+    if default is not _MISSING and key not in h5.attrs:
+        return default  # type: ignore[return-value]
     v = _attr(h5, key, default)
     ok = isinstance(v, int | np.integer) and not isinstance(v, bool | np.bool_)
     if ok and (lo is None or v >= lo) and (hi is None or v <= hi):
@@ -168,6 +172,8 @@ def attr_float(
     h5: H5Input, key: str, positive: bool = False, default: object = _MISSING, lo: float = -math.inf
 ) -> float:
     """A finite number attribute (``positive``: > 0; else ≥ ``lo``)."""
+    if default is not _MISSING and key not in h5.attrs:
+        return default  # type: ignore[return-value]
     v = _attr(h5, key, default)
     ok = isinstance(v, float | int | np.floating | np.integer) and not isinstance(
         v, bool | np.bool_
@@ -181,6 +187,8 @@ def attr_float(
 
 def attr_bool(h5: H5Input, key: str, default: object = _MISSING) -> bool:
     """A boolean attribute (stored as bool, or 0/1)."""
+    if default is not _MISSING and key not in h5.attrs:
+        return default  # type: ignore[return-value]
     v = _attr(h5, key, default)
     if isinstance(v, bool | np.bool_) or (isinstance(v, int | np.integer) and v in (0, 1)):
         return bool(v)

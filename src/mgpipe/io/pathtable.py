@@ -7,9 +7,11 @@ Written by ``mgpipe synthesize`` (rows from ``synth.writer.path_rows``) and read
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 
 import numpy as np
 
+from ..core.checks import name_problem
 from ..core.errors import InputError
 from .limits import read_input
 
@@ -47,8 +49,17 @@ def format_path(rows: list[tuple], header: bool = True) -> str:
     return head + "".join("\t".join(map(str, r)) + "\n" for r in rows)
 
 
-def read_path(path: str | os.PathLike) -> list[dict[str, object]]:
-    """``path.tsv`` back as dicts (ints where the column is numeric), naming any malformed line."""
+def read_path(
+    path: str | os.PathLike,
+    *,
+    n_frames: int | None = None,
+    clip_frames: Mapping[str, int] | None = None,
+    n_nodes: int | None = None,
+) -> list[dict[str, object]]:
+    """``path.tsv`` back as dicts (ints where the column is numeric), naming any malformed line,
+    and checked as one walk (``check_path_rows``) against what the reader knows: the motion's
+    ``n_frames``, the segments' clips (name → frames) and ``n_nodes``. Every reader (metrics,
+    render, viewer) reads it here, so all accept and refuse the same files."""
     lines = _lines(path)
     header = tuple(lines[0].split("\t")) if lines else ()
     if header[: len(PATH_REQUIRED)] != PATH_REQUIRED:
@@ -82,7 +93,68 @@ def read_path(path: str | os.PathLike) -> list[dict[str, object]]:
         out.append(row)
     if not out:
         raise InputError(path, 2, "expected at least one visited segment", "found only the header")
+    check_path_rows(out, path, n_frames=n_frames, clip_frames=clip_frames, n_nodes=n_nodes)
     return out
+
+
+#: Most output frames a walk has (``synth.walk.MAX_FRAMES``).
+MAX_OUTPUT_FRAMES = 10**9
+
+
+def check_path_rows(
+    rows: list[dict[str, object]],
+    path: str | os.PathLike,
+    *,
+    n_frames: int | None = None,
+    clip_frames: Mapping[str, int] | None = None,
+    n_nodes: int | None = None,
+) -> None:
+    """The rows are one walk (docs/formats.md, path.tsv): they tile the output frames from 0,
+    each gives frames (its source range as long as its output range), flags are 0 or 1, clips
+    are names; and, when known, the rows cover ``n_frames``, name clips of ``clip_frames``
+    within their frames, and nodes below ``n_nodes``. Errors name the line (row k: line k+2)."""
+    at = 0
+    for k, r in enumerate(rows):
+        no = k + 2
+        a, b = int(r["output_start"]), int(r["output_stop"])  # type: ignore[call-overload]
+        s0, s1 = int(r["source_start"]), int(r["source_stop"])  # type: ignore[call-overload]
+        if a != at or b <= a:
+            want = f"output_start {at} (rows tiling the output frames from 0) and output_stop > it"
+            raise InputError(path, no, f"expected {want}", f"found {a}…{b}")
+        if b > MAX_OUTPUT_FRAMES or s1 - s0 != b - a:
+            raise InputError(
+                path,
+                no,
+                f"expected source frames as many as output frames, ≤ {MAX_OUTPUT_FRAMES:,}",
+                f"found source {s0}…{s1}, output {a}…{b}",
+            )
+        for flag in ("transition", "mirrored"):
+            if r.get(flag, 0) not in (0, 1):
+                raise InputError(path, no, f"expected {flag} 0 or 1", f"found {r[flag]}")
+        clip = r["clip"]
+        why = name_problem(clip)
+        if why is not None:
+            raise InputError(path, no, "expected a clip name", f"found {clip!r:.60} ({why})")
+        if clip_frames is not None and (clip not in clip_frames or s1 > clip_frames[clip]):
+            known = ", ".join(list(clip_frames)[:4])
+            found = (
+                f"clip {clip!r:.60}"
+                if clip not in clip_frames
+                else f"source_stop {s1} beyond its {clip_frames[clip]} frames"
+            )
+            raise InputError(
+                path, no, f"expected clips of the segments ({known}, …)", f"found {found}"
+            )
+        if n_nodes is not None and int(r["node"]) >= n_nodes:  # type: ignore[call-overload]
+            raise InputError(path, no, f"expected nodes 0…{n_nodes - 1}", f"found {r['node']}")
+        at = b
+    if n_frames is not None and at != n_frames:
+        raise InputError(
+            path,
+            None,
+            f"expected rows covering the AMC's {n_frames} frames",
+            f"found output_stop {at}",
+        )
 
 
 def _lines(path: str | os.PathLike) -> list[str]:

@@ -20,10 +20,18 @@ from typing import Any
 import numpy as np
 
 from ..core.errors import InputError, shorten
+from ..io.jsontext import parse_json, read_json
 
 SHAPES = ("line", "circle", "figure8", "zigzag")
 STEP_M = 0.05  # resampling step: ≤ 2.5 cm from the true polyline, far below the errors measured
 SHAPE_ARG = re.compile(r"([A-Za-z0-9_]+):([^:]+)(?::([^:]+))?")
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+# Bounds that keep a path, its resampling and its planning finite and small (docs/follow.md):
+MAX_PATH_M = 10_000.0  # longest path (and a shape's one lap, or 8 legs): 2 h of walking
+MIN_PATH_M = 0.01  # shortest path, smallest shape size: 1 cm
+MAX_COORD_M = 1e6  # points within 1000 km of the origin
+MAX_VERTICES = 4_000_000  # a loop's points × laps before resampling
+MAX_SPEED_MPS = 15.0  # faster than any human: what a frame cap can walk (``check_walkable``)
 SPEED_WINDOW_S = 1.0  # speeds over one second: a stride, so the pelvis' sway cancels
 
 
@@ -122,14 +130,39 @@ def shape_vertices(
     raise ValueError(shape)
 
 
-def _number(v: Any, source: str, key: str, positive: bool = False) -> float:
+def _number(
+    v: Any, source: str, key: str, lo: float = -MAX_COORD_M, hi: float = MAX_COORD_M
+) -> float:
+    """A JSON number in ``lo`` … ``hi`` (metres)."""
     if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise InputError(source, None, f"expected a number for '{key}'", f"found {v!r}")
-    x = float(v)
-    if not math.isfinite(x) or (positive and x <= 0):
-        want = "a finite number > 0" if positive else "a finite number"
-        raise InputError(source, None, f"expected {want} for '{key}'", f"found {v!r}")
-    return x
+        raise InputError(
+            source, None, f"expected a number for '{key}'", f"found {shorten(repr(v))}"
+        )
+    ok = lo <= v <= hi  # exact for ints of any size; False for NaN
+    if not ok:
+        what = f"a number > 0, {lo:g}…{hi:g} m," if lo > 0 else f"a number in {lo:g}…{hi:g} m"
+        raise InputError(source, None, f"expected {what} for '{key}'", f"found {v!r:.40}")
+    return float(v)
+
+
+def _size(v: Any, source: str, key: str) -> float:
+    """A size or length: ``MIN_PATH_M`` … ``MAX_PATH_M`` metres."""
+    return _number(v, source, key, MIN_PATH_M, MAX_PATH_M)
+
+
+#: One lap (circle, figure8), the default 8 legs (zigzag) or the line, per metre of size.
+_LAP_PER_SIZE = {"line": 1.0, "circle": 2 * math.pi, "figure8": 4 * math.pi, "zigzag": 8.0}
+
+
+def _check_laps(points: int, laps: int, source: str) -> None:
+    """A loop is repeated lap by lap before resampling: bound what that makes."""
+    if points * laps > MAX_VERTICES:
+        raise InputError(
+            source,
+            None,
+            f"expected a loop of at most {MAX_VERTICES:,} points × laps",
+            f"found {points} points × {laps} laps",
+        )
 
 
 def path_from_spec(spec: Any, source: str = "<path>") -> GroundPath:
@@ -154,12 +187,21 @@ def path_from_spec(spec: Any, source: str = "<path>") -> GroundPath:
             )
         if "size" not in spec:
             raise InputError(source, None, f"expected a size in metres for shape {shape}", None)
-        size = _number(spec["size"], source, "size", positive=True)
+        size = _size(spec["size"], source, "size")
+        if size * _LAP_PER_SIZE[shape] > MAX_PATH_M:
+            raise InputError(
+                source,
+                None,
+                f"expected a {shape} whose size × {_LAP_PER_SIZE[shape]:.4g} (one lap or the "
+                f"default legs) is ≤ {MAX_PATH_M:g} m",
+                f"found size {size:g}",
+            )
         length = None
         if spec.get("length") is not None:
-            length = _number(spec["length"], source, "length", positive=True)
+            length = _size(spec["length"], source, "length")
         verts, loop, default = shape_vertices(shape, size, length)
         length = length or default
+        _check_laps(verts.shape[0], math.ceil(length / default) if loop else 1, source)
         norm = {"shape": shape, "size": size, "length": length}
         return GroundPath(resample(verts, length, loop), length, loop, norm)
     extra = set(spec) - {"points", "loop", "length"}
@@ -180,7 +222,7 @@ def path_from_spec(spec: Any, source: str = "<path>") -> GroundPath:
                 source, None, f"expected point {k} as [x, z] in metres", f"found {p!r}"
             )
         for v in p:
-            _number(v, source, f"points[{k}]")
+            _number(v, source, f"points[{k}]")  # within MAX_COORD_M
     loop = spec.get("loop", False)
     if not isinstance(loop, bool):
         raise InputError(source, None, "expected loop: true or false", f"found {loop!r}")
@@ -192,9 +234,17 @@ def path_from_spec(spec: Any, source: str = "<path>") -> GroundPath:
         raise InputError(
             source, None, "expected a path of non-zero length", "found all points equal"
         )
+    if not MIN_PATH_M <= total <= MAX_PATH_M:
+        raise InputError(
+            source,
+            None,
+            f"expected a path {MIN_PATH_M:g}…{MAX_PATH_M:g} m long",
+            f"found {total:.6g} m",
+        )
     length = total
     if spec.get("length") is not None:
-        length = _number(spec["length"], source, "length", positive=True)
+        length = _size(spec["length"], source, "length")
+        _check_laps(v.shape[0], math.ceil(length / total) if loop else 1, source)
         if not loop and length > total * (1 + 1e-9):
             raise InputError(
                 source,
@@ -206,45 +256,42 @@ def path_from_spec(spec: Any, source: str = "<path>") -> GroundPath:
     return GroundPath(resample(v, length, loop), length, loop, norm)
 
 
+_WHAT = "a path JSON file, inline JSON or SHAPE:SIZE[:LENGTH] (shapes: " + ", ".join(SHAPES) + ")"
+
+
 def load_path(arg: str) -> GroundPath:
     """``--follow`` argument: a JSON file, inline JSON (``{…}``) or ``SHAPE:SIZE[:LENGTH]``."""
     text = arg.strip()
     if text.startswith("{"):
-        source = "<--follow>"
-    else:
-        m = SHAPE_ARG.fullmatch(text)
-        if m and not Path(text).is_file():
-            spec: dict[str, Any] = {"shape": m.group(1)}
-            for key, raw in (("size", m.group(2)), ("length", m.group(3))):
-                if raw is None:
-                    continue
-                try:
-                    spec[key] = float(raw)
-                except ValueError:
-                    raise InputError(
-                        "<--follow>", None, f"expected {key} in metres after ':'", f"found {raw!r}"
-                    ) from None
-            return path_from_spec(spec, "<--follow>")
-        source = text
-        try:
-            text = Path(text).read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise InputError(
-                arg,
-                None,
-                "expected a path JSON file, inline JSON or SHAPE:SIZE[:LENGTH] "
-                f"(shapes: {', '.join(SHAPES)})",
-                "found no such file",
-            ) from None
-        except (OSError, UnicodeDecodeError) as err:
-            raise InputError(
-                arg, None, "expected a readable UTF-8 JSON file", f"found {err}"
-            ) from None
-    try:
-        spec = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise InputError(source, err.lineno, "expected JSON", f"found {err.msg}") from None
-    return path_from_spec(spec, source)
+        return path_from_spec(parse_json(text, "<--follow>"), "<--follow>")
+    m = SHAPE_ARG.fullmatch(text)
+    if m and not Path(text).is_file():
+        spec: dict[str, Any] = {"shape": m.group(1)}
+        for key, raw in (("size", m.group(2)), ("length", m.group(3))):
+            if raw is None:
+                continue
+            if not _NUMBER.fullmatch(raw):  # ASCII decimals, as every number mgpipe reads
+                raise InputError(
+                    "<--follow>", None, f"expected {key} in metres after ':'", f"found {raw!r}"
+                )
+            spec[key] = float(raw)
+        return path_from_spec(spec, "<--follow>")
+    return path_from_spec(read_json(text, _WHAT), text)
+
+
+def check_walkable(path: GroundPath, n_frames: int | None, fps: float) -> None:
+    """Refuse a path longer than ``n_frames`` (a ``--frames`` cap) can walk even at
+    ``MAX_SPEED_MPS``: planning would search a path the motion cannot reach."""
+    if n_frames is None:
+        return
+    reach = n_frames / fps * MAX_SPEED_MPS
+    if path.length > reach:
+        raise InputError.of_param(
+            "n_frames",
+            f"expected a frame cap that can walk the path ({n_frames} frames at {fps:g} fps "
+            f"reach {reach:.3g} m at {MAX_SPEED_MPS:g} m/s)",
+            f"found a path of {path.length:.6g} m",
+        )
 
 
 # --------------------------------------------------------------------------------------------

@@ -191,7 +191,7 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
     from ...synth.assembly import assemble
     from ...synth.follow import FollowParams, plan_follow
     from ...synth.footskate.params import cleanup_params
-    from ...synth.ground_path import follow_metrics, load_path
+    from ...synth.ground_path import check_walkable, follow_metrics, load_path
     from ...synth.synthesis import clean_synthesis
     from ...synth.walkgraph import load_graph
     from ...synth.writer import MotionWriter, write_outputs
@@ -205,6 +205,7 @@ def _follow(args: argparse.Namespace, fmt: str) -> int:
     params = FollowParams(**given)
     params.check()
     seg = read_segments(args.segments)
+    check_walkable(path, args.n_frames, seg.fps)  # before any planning
     MotionWriter(seg, fmt, 1)  # an unknown format fails before any work
     graph = load_graph(args.graph, seg)
     t0 = time.perf_counter()

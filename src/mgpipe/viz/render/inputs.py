@@ -6,7 +6,6 @@ was written, not the arrays synthesis held in memory.
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field
 
@@ -18,6 +17,7 @@ from ...graph.distances_file import open_distances, sample_rows
 from ...graph.segments import Segments, read_segments
 from ...io.amc import parse_amc
 from ...io.graphml import GraphArrays, read_graph_arrays
+from ...io.jsontext import read_json
 from ...io.pathtable import read_path
 from ...motion.kinematics import motion_positions
 from ...synth.ground_path import GroundPath
@@ -66,9 +66,20 @@ class RenderInputs:
         return self.seg.meters_per_unit
 
 
-def read_path_table(path: str | os.PathLike) -> PathTable:
-    """``path.tsv`` (read by ``synthesis.read_path``) as arrays."""
-    rows = read_path(path)
+def read_path_table(
+    path: str | os.PathLike, seg: Segments | None = None, n_frames: int | None = None
+) -> PathTable:
+    """``path.tsv`` (``io.pathtable.read_path``) as arrays, checked as a walk of ``seg``'s
+    clips and nodes covering ``n_frames`` (when given)."""
+    clip_frames = None
+    if seg is not None:
+        clip_frames = dict(zip(seg.clip_names, np.diff(seg.clip_offset).tolist()))
+    rows = read_path(
+        path,
+        n_frames=n_frames,
+        clip_frames=clip_frames,
+        n_nodes=None if seg is None else seg.n,
+    )
     col = {
         name: np.array([row[name] for row in rows], dtype=np.int64)
         for name in ("node", "output_start", "output_stop", "transition")
@@ -88,13 +99,30 @@ def read_graph_and_summary(path: str | os.PathLike) -> tuple[GraphArrays, dict]:
     graph = read_graph_arrays(path)
     summary = dict(graph.attrs)
     side = graph_mod.json_path(path)
+    source: str | os.PathLike = path
     if side.exists():
-        try:
-            summary.update(json.loads(side.read_text(encoding="utf-8")))
-        except json.JSONDecodeError as err:
+        found = read_json(side, "a JSON graph summary (from 'mgpipe graph')")
+        if not isinstance(found, dict):
             raise InputError(
-                side, err.lineno, "expected a JSON graph summary", f"found {err.msg}"
-            ) from None
+                side,
+                None,
+                "expected a JSON object (the graph summary)",
+                f"found {type(found).__name__}",
+            )
+        summary.update(found)
+        source = side
+    for key, required in (("threshold", True), ("scc_fraction", False)):
+        v = summary.get(key)
+        if v is None and not required:
+            continue
+        ok = isinstance(v, int | float) and not isinstance(v, bool) and 0 <= v <= 1e300
+        if not ok:
+            raise InputError(
+                source,
+                None,
+                f"expected '{key}' a finite number ≥ 0 in graph.json or the GraphML attributes",
+                f"found {v!r:.40}" if key in summary else "none",
+            )
     return graph, summary
 
 
@@ -133,27 +161,9 @@ def load_inputs(
             f"found shape {shape}",
         )
     motion_graph, summary = read_graph_and_summary(graph)
-    if "threshold" not in summary:
-        raise InputError(
-            graph,
-            None,
-            "expected a 'threshold' in graph.json or the GraphML attributes",
-            "found none",
-        )
     skel = seg.skeleton
     positions = motion_positions(skel, parse_amc(amc, skel), seg.rig)
-    table = read_path_table(path)
-    if table.output_stop.max() > positions.shape[0]:
-        raise InputError(
-            path,
-            None,
-            f"expected output frames within the AMC's {positions.shape[0]}",
-            f"found output_stop {int(table.output_stop.max())}",
-        )
-    if table.node.max() >= seg.n or table.node.min() < 0:
-        raise InputError(
-            path, None, f"expected nodes 0…{seg.n - 1}", f"found {int(table.node.max())}"
-        )
+    table = read_path_table(path, seg, positions.shape[0])
     return RenderInputs(
         dataset=dataset,
         seg=seg,

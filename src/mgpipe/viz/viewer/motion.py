@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ...core.errors import InputError
 from ...graph.segments import read_segments
 from ...io.amc import parse_amc
 from ...motion.kinematics import motion_positions
@@ -42,26 +41,8 @@ def load_motion(
     seg = read_segments(segments, frames=False)
     motion = parse_amc(amc, seg.skeleton)
     pos = motion_positions(seg.skeleton, motion, seg.rig) * seg.meters_per_unit
-    table = read_path_table(path)
-    n = pos.shape[0]
-    if table.output_start[0] != 0 or np.any(table.output_start[1:] != table.output_stop[:-1]):
-        raise InputError(path, None, "expected rows tiling the output frames from 0", "found gaps")
-    if table.output_stop[-1] != n:
-        raise InputError(
-            path,
-            None,
-            f"expected rows covering the AMC's {n} frames ({amc})",
-            f"found output_stop {int(table.output_stop[-1])}",
-        )
+    table = read_path_table(path, seg, pos.shape[0])
     index = {c: k for k, c in enumerate(seg.clip_names)}
-    unknown = sorted(set(table.clip) - set(index))
-    if unknown:
-        raise InputError(
-            path,
-            None,
-            f"expected clips of {segments} ({', '.join(seg.clip_names[:4])}, …)",
-            f"found {unknown[0]!r}",
-        )
     return ViewerMotion(
         title=title or Path(amc).stem,
         positions=pos,
