@@ -143,6 +143,7 @@ def build_segments(
     clips: list[Clip] = []
     cuts: list[list[tuple[int, int]]] = []
     first: Clip | None = None
+    skipped: list[str] = []
     for clip_path in clip_paths:
         clip = read_clip(clip_path)
         if first is None:
@@ -156,21 +157,22 @@ def build_segments(
                 "found a different skeleton",
             )
         if clip.n_frames < blend + 1:
-            print(
+            skipped.append(
                 f"WARNING {clip_path}: skipped, {clip.n_frames} frames is too short for one "
-                f"segment (L={length}, Nb={blend})",
-                file=sys.stderr,
+                f"segment (L={length}, Nb={blend})"
             )
             continue
         clips.append(clip)
         cuts.append(cut(clip.n_frames, length))
-    if not clips:
+    if not clips:  # the error alone: no warning line before it
         raise InputError(
             clip_paths[0],
             None,
-            "expected at least one clip long enough for a segment",
-            "found none",
+            f"expected at least one clip long enough for a segment (≥ Nb + 1 = {blend + 1} frames)",
+            f"found none of {len(clip_paths)}",
         )
+    for line in skipped:
+        print(line, file=sys.stderr)
     return clips, cuts
 
 

@@ -284,11 +284,12 @@ def _parse_bonedata(
                 body = s[len("limits") :] if key == "limits" else s
                 if key == "limits":
                     limits_line = no
-                for pair in re.findall(r"\(([^)]*)\)", body) or [None]:
-                    if pair is None:
-                        raise InputError(
-                            path, no, "expected '(min max)' limits", f"found {shorten(s)}"
-                        )
+                pairs = re.findall(r"\(([^)]*)\)", body)
+                if not pairs or re.sub(r"\([^)]*\)", "", body).strip():  # words around pairs
+                    raise InputError(
+                        path, no, "expected '(min max)' limits (pairs only)", f"found {shorten(s)}"
+                    )
+                for pair in pairs:
                     vals = pair.split()
                     if len(vals) != 2:
                         raise InputError(

@@ -7,6 +7,8 @@
 - ``check_outputs`` refuses, before any work, an output that resolves to an input of the command
   (the same name, ``./x/../``, a symbolic or hard link) or to another output, and an output that
   cannot be written (an existing folder, a path under a file, a read-only folder).
+- ``all_or_nothing`` groups a command's outputs: all put in place when it succeeds, none when
+  it fails (``render``'s figures, ``fetch``'s files).
 - ``deferred_interrupt`` holds Ctrl-C back while HDF5 works, so it is raised where it can be, not
   swallowed inside h5py's cleanup callbacks (which would finish and keep the output).
 """
@@ -14,6 +16,7 @@
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import errno
 import os
 import re
@@ -21,7 +24,7 @@ import shutil
 import signal
 import tempfile
 import threading
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 
 from ..core.errors import InputError
@@ -102,6 +105,14 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         if disk_full(err):
             raise disk_full_error(path) from None
         raise
+    group = _GROUP.get()
+    if group is not None:  # inside ``all_or_nothing``: put in place with the others
+        group.append((tmp_path, path))
+        return
+    _put_in_place(tmp_path, path)
+
+
+def _put_in_place(tmp_path: Path, path: Path) -> None:
     try:
         os.chmod(tmp_path, 0o644)
         os.replace(tmp_path, path)
@@ -112,6 +123,47 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     for stale in stale_temp_files(path):
         with contextlib.suppress(OSError):
             stale.unlink()
+
+
+#: The finished temp files (temp, output) of the innermost ``all_or_nothing`` block, if any.
+_GROUP: contextvars.ContextVar[list[tuple[Path, Path]] | None] = contextvars.ContextVar(
+    "mgpipe_output_group", default=None
+)
+
+
+@contextlib.contextmanager
+def all_or_nothing() -> Iterator[Callable[[], None]]:
+    """Every ``atomic_path`` output finished inside the block is put in place only when the
+    whole block succeeds (or at ``commit()``, which it yields, e.g. under a lock); a failure
+    removes them all, so a refused command leaves none of its outputs, not only no partial one.
+    Nested blocks join the outermost."""
+    if _GROUP.get() is not None:
+        yield lambda: None
+        return
+    pending: list[tuple[Path, Path]] = []
+    token = _GROUP.set(pending)
+
+    def commit() -> None:
+        done = list(pending)
+        pending.clear()
+        for k, (tmp_path, path) in enumerate(done):
+            try:
+                _put_in_place(tmp_path, path)
+            except BaseException:
+                pending.extend(done[k + 1 :])
+                raise
+
+    try:
+        yield commit
+        _GROUP.reset(token)
+        token = None
+        commit()
+    finally:
+        if token is not None:
+            _GROUP.reset(token)
+        for tmp_path, _ in pending:
+            with contextlib.suppress(OSError):
+                tmp_path.unlink()
 
 
 def write_bytes(path: str | os.PathLike, data: bytes) -> None:

@@ -67,7 +67,7 @@ def read_path(
             path,
             1,
             f"expected the header columns {' '.join(PATH_REQUIRED)} (then any others)",
-            f"found {lines[0][:60]!r}" if lines else "an empty file",
+            f"found {lines[0][:60]!r}" if lines else "found an empty file",
         )
     numeric = [column in PATH_COLUMNS and column not in _PATH_TEXT for column in header]
     out = []

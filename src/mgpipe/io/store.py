@@ -12,7 +12,7 @@ import h5py
 import numpy as np
 
 from .. import __version__
-from ..core.checks import check_positive
+from ..core.checks import check_positive, name_problem
 from ..core.clip import Clip
 from ..core.errors import InputError
 from ..core.skeleton import Motion, Skeleton
@@ -129,6 +129,14 @@ def write_clip(
     """
     fps = check_positive(fps, "fps")
     recorded_on = recorded_on or skeleton
+    given_name, given_subject = bool(name), bool(subject)
+    name = name or Path(motion.path).stem
+    subject = subject or subject_of(recorded_on.path)
+    check_stored_names(
+        (motion.path, skeleton.path, recorded_on.path),
+        (name, given_name, motion.path),
+        (subject, given_subject, recorded_on.path),
+    )
     rig = Rig.from_skeleton(skeleton)
     root_t, local_m = motion_to_pose(skeleton, motion, rig, as_matrix=True)
     positions, _ = forward_kinematics(rig, root_t, local_m, rotations=False)
@@ -138,7 +146,6 @@ def write_clip(
     local_q = (
         Rotation.from_matrix(local_m.reshape(-1, 3, 3)).as_quat().reshape(n_frames, rig.n_joints, 4)
     )
-    name = name or Path(motion.path).stem
     with np.errstate(invalid="ignore", over="ignore"):
         far = ~(np.abs(positions) * skeleton.meters_per_unit < MAX_POSITION_M)
     if far.any():
@@ -168,7 +175,7 @@ def write_clip(
         attrs["source_sha256"] = source_sha256 or file_sha256(motion.path)
         attrs["skeleton_sha256"] = skeleton.sha256
         attrs["meters_per_unit"] = skeleton.meters_per_unit
-        attrs["subject"] = subject or subject_of(recorded_on.path)
+        attrs["subject"] = subject
         attrs["recorded_asf"] = Path(recorded_on.path).name
         attrs["recorded_asf_sha256"] = recorded_on.sha256
         attrs["root_scale"] = float(root_scale)
@@ -187,6 +194,41 @@ def write_clip(
         write_dataset(sk, "offsets", rig.offsets)
         write_dataset(sk, "axes", rig.axes)
         write_dataset(sk, "rot_dofs", string_array(rig.rot_dofs))
+
+
+def check_stored_names(
+    paths: tuple[str | os.PathLike | None, ...],
+    name: tuple[str, bool, str | os.PathLike],
+    subject: tuple[str, bool, str | os.PathLike],
+) -> None:
+    """Refuse, before any work, a clip name or subject that a file mgpipe writes could not hold
+    (``core.checks.name_problem``: a tab or newline breaks path.tsv, a byte that is not UTF-8
+    breaks HDF5 strings), and source file names that are not UTF-8 (stored as attributes).
+    ``name`` and ``subject`` are (value, given as a parameter, the file it comes from else): a
+    name taken from a file name is the file's fault, one given the parameter's."""
+    for path in dict.fromkeys(p for p in paths if p):
+        if any("\ud800" <= c <= "\udfff" for c in Path(path).name):
+            raise InputError(
+                path,
+                None,
+                "expected a file name in UTF-8 (it is stored in the clip)",
+                "found a byte that is not UTF-8; rename the file",
+            )
+    for param, (value, given, source) in (("name", name), ("subject", subject)):
+        why = name_problem(value)
+        if why is None:
+            continue
+        if given:
+            raise InputError.of_param(
+                param, f"expected a {param} with no control character", f"found {why}"
+            )
+        stem = "the clip name" if param == "name" else "the subject"
+        raise InputError(
+            source,
+            None,
+            f"expected a file name usable as {stem} (no control character), or --{param}",
+            f"found {why}; rename it",
+        )
 
 
 def subject_of(asf: str | os.PathLike) -> str:

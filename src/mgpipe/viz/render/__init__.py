@@ -15,6 +15,7 @@ import os
 import time
 from pathlib import Path
 
+from ...io.atomic import all_or_nothing
 from .animation import GIF_SIZE, render_animation
 from .canvas import DPI, FIGSIZE
 from .figures import FIGURES
@@ -45,12 +46,13 @@ def render_all(
     """Write every figure (``plots_dir/{name}.png``) and the animation; returns seconds per
     output."""
     times: dict[str, float] = {}
-    for name, fn in FIGURES.items():
-        t0 = time.perf_counter()
-        fn(inp, Path(plots_dir) / f"{name}.png")
-        times[name] = time.perf_counter() - t0
-    if gif is not None:
-        t0 = time.perf_counter()
-        render_animation(inp, gif, fps_out=fps_out, seconds=seconds, mp4=mp4)
-        times["animation"] = time.perf_counter() - t0
+    with all_or_nothing():  # a refusal (a full disk) keeps none of the figures
+        for name, fn in FIGURES.items():
+            t0 = time.perf_counter()
+            fn(inp, Path(plots_dir) / f"{name}.png")
+            times[name] = time.perf_counter() - t0
+        if gif is not None:
+            t0 = time.perf_counter()
+            render_animation(inp, gif, fps_out=fps_out, seconds=seconds, mp4=mp4)
+            times["animation"] = time.perf_counter() - t0
     return times

@@ -8,6 +8,7 @@ turns); both axes are metres at equal scale.
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -42,8 +43,11 @@ def new_figure(size: tuple[float, float]) -> Figure:
 
 
 def save_figure(fig: Figure, path: str | os.PathLike) -> Path:
-    """Atomic, deterministic PNG (explicit format because the temp name has no .png suffix)."""
-    with atomic_path(path) as tmp:
+    """Atomic, deterministic PNG (explicit format because the temp name has no .png suffix). A
+    name in a script the font lacks (CJK, emoji) draws as boxes, without one warning line per
+    missing glyph on stderr."""
+    with atomic_path(path) as tmp, warnings.catch_warnings():
+        warnings.filterwarnings("ignore", r"Glyph \d+ .*missing from font", UserWarning)
         fig.savefig(tmp, format="png", dpi=DPI, metadata=PNG_METADATA)
     return Path(path)
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...core.checks import name_problem
 from ...core.errors import InputError
 from ...graph import graph_file as graph_mod
 from ...graph.distances_file import open_distances, sample_rows
@@ -141,6 +142,10 @@ def load_inputs(
 ) -> RenderInputs:
     """Read every stage's output the figures use; the AMC is re-read so the figures show the
     file."""
+    if (why := name_problem(dataset)) is not None:  # a title line: Pillow's layout fails on one
+        raise InputError.of_param(
+            "dataset", "expected a name with no control character", f"found {why}"
+        )
     seg = read_segments(segments, frames=("positions",))  # the figures use only the positions
     rows = sample_rows(seg.n)  # the auto threshold's sample: every row while N ≤ 2000
     with open_distances(distances) as dist_file:
