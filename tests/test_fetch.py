@@ -125,10 +125,8 @@ def test_missing_trial_is_one_clear_error_and_leaves_nothing(http_mirror, tmp_pa
     url, _ = http_mirror
     with pytest.raises(InputError, match=r"09_99\.amc.*HTTP 404"):
         fetch(url, 9, [99], tmp_path, log=lambda _: None)
-    assert sorted(p.name for p in (tmp_path / "09").iterdir() if not p.name.startswith(".")) == [
-        "09.asf",
-        MANIFEST,
-    ]
+    # all or nothing (issue 23): the ASF fetched before the refusal is not kept either
+    assert sorted(p.name for p in (tmp_path / "09").iterdir()) == [f".{MANIFEST}.lock"]
 
 
 def test_a_file_that_does_not_parse_is_not_kept(mirror_dir: Path, tmp_path: Path) -> None:
@@ -210,3 +208,114 @@ def test_parallel_fetches_of_one_subject_keep_every_manifest_entry(
         th.join()
     assert not errors
     assert set(read_manifest(tmp_path / "09")) == {"09.asf"} | {f"09_{t:02d}.amc" for t in trials}
+
+
+# ---- issue 23: subject numbers, a hostile mirror, all or nothing
+
+
+@pytest.mark.parametrize("subject", ["²", "١٦", "𝟏𝟔", "16\u00b2"])
+def test_subject_and_trials_are_ascii_digits_checked_before_any_download(
+    http_mirror, tmp_path: Path, subject: str
+) -> None:
+    url, requests = http_mirror
+    with pytest.raises(InputError, match=r"^subject: expected a CMU subject number"):
+        fetch(url, subject, [15], tmp_path, log=lambda _: None)
+    with pytest.raises(InputError, match=r"^trials: expected a CMU trial number"):
+        fetch(url, 9, [1, subject], tmp_path, log=lambda _: None)  # the ASF is not fetched first
+    assert requests == [] and not list(tmp_path.rglob("*.asf"))
+
+
+def _serve_once(body) -> tuple[str, threading.Event]:
+    """A one-connection HTTP server on 127.0.0.1 whose body is ``body(conn, stop)``."""
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(1)
+    stop = threading.Event()
+
+    def run() -> None:
+        conn, _ = listener.accept()
+        with conn, listener:
+            conn.recv(65536)
+            try:
+                body(conn, stop)
+            except OSError:
+                pass
+
+    threading.Thread(target=run, daemon=True).start()
+    return f"http://127.0.0.1:{listener.getsockname()[1]}", stop
+
+
+def test_a_trickling_mirror_is_bounded_by_the_whole_download_timeout(tmp_path: Path) -> None:
+    """One byte every 0.2 s keeps each socket read alive; --timeout bounds the whole file."""
+
+    def trickle(conn, stop) -> None:
+        conn.sendall(b"HTTP/1.0 200 OK\r\nContent-Type: text/plain\r\n\r\n")
+        for _ in range(50):  # 10 s at most, so that a fetch without the bound fails, not hangs
+            if stop.wait(0.2):
+                break
+            conn.sendall(b"#")
+
+    url, stop = _serve_once(trickle)
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(
+            InputError,
+            match=r"16\.asf: expected a reachable CMU mirror.*longer than the timeout, 1 s",
+        ):
+            fetch(url, 16, [], tmp_path, timeout=1.0, log=lambda _: None)
+    finally:
+        stop.set()
+    assert time.monotonic() - t0 < 4
+    assert not list(tmp_path.rglob("*.asf")) and not list(tmp_path.rglob("*.tmp"))
+
+
+@pytest.mark.parametrize("declared", [True, False], ids=["Content-Length", "endless body"])
+def test_a_body_beyond_the_size_cap_is_refused(tmp_path: Path, monkeypatch, declared: bool) -> None:
+    import mgpipe.io.fetch as fetch_mod
+
+    monkeypatch.setattr(fetch_mod, "MAX_BYTES", 1 << 20)
+
+    def endless(conn, stop) -> None:
+        length = b"Content-Length: 5000000000\r\n" if declared else b""
+        conn.sendall(b"HTTP/1.0 200 OK\r\n" + length + b"\r\n")
+        block = b"x" * 65536
+        while not stop.is_set():
+            conn.sendall(block)
+
+    url, stop = _serve_once(endless)
+    try:
+        with pytest.raises(InputError, match=r"16\.asf: expected a CMU file of at most 1\.0 MB"):
+            fetch(url, 16, [], tmp_path, timeout=20, log=lambda _: None)
+    finally:
+        stop.set()
+    assert not list(tmp_path.rglob("*.asf"))
+
+
+def test_a_local_mirror_file_that_is_a_device_is_refused(tmp_path: Path) -> None:
+    mirror = tmp_path / "m"
+    (mirror / "16").mkdir(parents=True)
+    (mirror / "16" / "16.asf").symlink_to("/dev/zero")
+    with pytest.raises(InputError, match=r"16\.asf: expected this file on the local mirror, "):
+        fetch(str(mirror), 16, [], tmp_path / "r", log=lambda _: None)
+
+
+def test_a_refusal_at_the_lock_leaves_nothing_fetched(http_mirror, tmp_path: Path) -> None:
+    url, requests = http_mirror
+    (tmp_path / "09").mkdir()
+    (tmp_path / "09" / f".{MANIFEST}.lock").symlink_to(tmp_path / "elsewhere")
+    with pytest.raises(InputError, match="symbolic link"):
+        fetch(url, 9, [1], tmp_path, log=lambda _: None)
+    assert (
+        requests == []
+        and not list(tmp_path.rglob("*.a*c"))
+        and not (tmp_path / "elsewhere").exists()
+    )
+
+
+def test_a_trial_refused_after_others_keeps_none_of_them(mirror_dir: Path, tmp_path: Path) -> None:
+    """Trials 1 and 2 download and parse; trial 99 is missing: nothing is put in place."""
+    with pytest.raises(InputError, match=r"09_99\.amc"):
+        fetch(str(mirror_dir), 9, [1, 2, 99], tmp_path, log=lambda _: None)
+    assert sorted(p.name for p in (tmp_path / "09").iterdir()) == [f".{MANIFEST}.lock"]
+    fetch(str(mirror_dir), 9, [1, 2], tmp_path, log=lambda _: None)
+    assert set(read_manifest(tmp_path / "09")) == {"09.asf", "09_01.amc", "09_02.amc"}

@@ -17,6 +17,7 @@ import os
 import socket
 import stat
 import threading
+import time
 import urllib.error
 import urllib.parse
 import urllib.request
@@ -27,7 +28,8 @@ from ..core.errors import InputError
 from ..core.skeleton import Skeleton
 from .amc import parse_amc
 from .asf import parse_asf
-from .atomic import atomic_path, check_writable, same_file, write_text
+from .atomic import all_or_nothing, atomic_path, check_writable, same_file, write_text
+from .limits import format_size, read_input
 from .textinput import file_sha256
 
 DEFAULT_MIRROR = "http://mocap.cs.cmu.edu/subjects"
@@ -35,10 +37,21 @@ MANIFEST = "SHA256SUMS"
 LAYOUT = "{subject}/{subject}.asf and {subject}/{subject}_{trial:02d}.amc"
 
 
+#: Largest file fetch keeps: CMU's longest AMC is a few MB; a mirror sending more (an endless
+#: body) is refused once that much has arrived, before memory runs out.
+MAX_BYTES = 100 * 10**6
+
+
+def _number(text: str) -> bool:
+    """ASCII digits only: ``'²'.isdigit()`` and ``'١٦'.isdigit()`` are true, as the parsers
+    do not take them (``int('²')`` raises)."""
+    return text.isascii() and text.isdigit()
+
+
 def subject_id(subject: int | str) -> str:
     """CMU subject folder name: at least two digits ('7' → '07', '127' stays)."""
     s = str(subject).strip()
-    if not s.isdigit():
+    if not _number(s):
         raise InputError.of_param(
             "subject", "expected a CMU subject number (e.g. 16)", f"found {s!r}"
         )
@@ -53,7 +66,7 @@ def asf_name(subject: int | str) -> str:
 def amc_name(subject: int | str, trial: int | str) -> str:
     s = subject_id(subject)
     t = str(trial).strip()
-    if not t.isdigit():
+    if not _number(t):
         raise InputError.of_param("trials", "expected a CMU trial number (e.g. 15)", f"found {t!r}")
     return f"{s}/{s}_{int(t):02d}.amc"
 
@@ -99,35 +112,33 @@ def _unreachable(src: str, why: str) -> InputError:
     )
 
 
-def read_source(mirror: str, rel: str, timeout: float = 10.0) -> bytes:
-    """The bytes of ``rel`` on the mirror; one clear InputError when it cannot be had."""
+def read_source(
+    mirror: str, rel: str, timeout: float = 10.0, max_bytes: int | None = None
+) -> bytes:
+    """The bytes of ``rel`` on the mirror; one clear InputError when it cannot be had. A URL's
+    whole download (not each read) is given ``timeout`` seconds, and any body is refused past
+    ``max_bytes``: a mirror trickling one byte a second or sending without end cannot keep
+    fetch alive or fill memory."""
     src = source_of(mirror, rel)
+    max_bytes = MAX_BYTES if max_bytes is None else max_bytes
     if not is_url(mirror):
-        try:
-            return Path(src).read_bytes()
-        except FileNotFoundError:
-            if not Path(mirror).is_dir():
-                raise InputError(
-                    mirror,
-                    None,
-                    f"expected a mirror folder laid out as {LAYOUT}",
-                    "found no such folder",
-                ) from None
+        if not Path(mirror).is_dir():
             raise InputError(
-                src, None, "expected this file on the local mirror", "found no such file"
-            ) from None
-        except OSError as err:
-            raise InputError(
-                src, None, "expected a readable file", f"found {err.strerror}"
-            ) from None
+                mirror,
+                None,
+                f"expected a mirror folder laid out as {LAYOUT}",
+                "found no such folder",
+            )
+        return read_input(src, "this file on the local mirror", limit=max_bytes)
     parts = urllib.parse.urlsplit(src)
+    deadline = time.monotonic() + timeout
     try:
         if parts.hostname:
             _resolve(
                 parts.hostname, parts.port or (443 if parts.scheme == "https" else 80), timeout
             )
         with urllib.request.urlopen(src, timeout=timeout) as resp:  # noqa: S310 (http(s)/file only)
-            return resp.read()
+            return _read_body(resp, src, deadline, timeout, max_bytes)
     except urllib.error.HTTPError as err:
         raise InputError(
             src,
@@ -145,9 +156,43 @@ def read_source(mirror: str, rel: str, timeout: float = 10.0) -> bytes:
             src, f"no connection ({getattr(reason, 'strerror', None) or reason})"
         ) from None
     except TimeoutError as err:
-        raise _unreachable(src, f"no answer ({err or f'timed out after {timeout:g} s'})") from None
+        why = str(err) or f"timed out after {timeout:g} s"
+        if time.monotonic() >= deadline:
+            why = f"the download took longer than the timeout, {timeout:g} s"
+        raise _unreachable(src, f"no answer ({why})") from None
     except OSError as err:
         raise _unreachable(src, f"no connection ({err.strerror or err})") from None
+
+
+def _read_body(resp, src: str, deadline: float, timeout: float, max_bytes: int) -> bytes:
+    """The response's body, read as it arrives, each read waiting at most until ``deadline``."""
+    length = resp.headers.get("Content-Length") if resp.headers else None
+    if length is not None and length.strip().isascii() and length.strip().isdigit():
+        if int(length) > max_bytes:
+            raise _too_big(src, max_bytes, f"a Content-Length of {format_size(int(length))}")
+    raw = getattr(getattr(resp, "fp", None), "raw", None)
+    sock = getattr(raw, "_sock", None)  # the socket under http.client's reader, when it has one
+    read = getattr(resp, "read1", None) or resp.read
+    parts, got = [], 0
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise TimeoutError
+        if sock is not None:
+            sock.settimeout(left)
+        block = read(1 << 16)
+        if not block:
+            return b"".join(parts)
+        got += len(block)
+        if got > max_bytes:
+            raise _too_big(src, max_bytes, "more")
+        parts.append(block)
+
+
+def _too_big(src: str, max_bytes: int, found: str) -> InputError:
+    return InputError(
+        src, None, f"expected a CMU file of at most {format_size(max_bytes)}", f"found {found}"
+    )
 
 
 def sha256_bytes(data: bytes) -> str:
@@ -210,17 +255,14 @@ def read_manifest(folder: Path) -> dict[str, str]:
     return out
 
 
-def _record(folder: Path, name: str, digest: str) -> None:
-    with _locked(folder):
-        entries = read_manifest(folder)
-        entries[name] = digest
-        write_text(folder / MANIFEST, "".join(f"{d}  {n}\n" for n, d in sorted(entries.items())))
-
-
-def _fetch_one(mirror: str, rel: str, dest: Path, timeout: float, validate) -> tuple[Path, bool]:
+def _fetch_one(
+    mirror: str, rel: str, dest: Path, timeout: float, validate
+) -> tuple[Path, str | None, bool]:
     """Download ``rel`` into ``dest`` unless it is already there with the recorded sha256.
 
-    Returns (path, downloaded). ``validate(path, source)`` parses the file and raises InputError.
+    Returns (path, its sha256 to record or None when recorded already, whether downloaded).
+    ``validate(path)`` parses the file and raises InputError. Inside ``all_or_nothing``
+    (``fetch``) the download is put in place only with the command's other files.
     """
     target = dest / rel
     folder = target.parent
@@ -236,11 +278,10 @@ def _fetch_one(mirror: str, rel: str, dest: Path, timeout: float, validate) -> t
         known = read_manifest(folder).get(target.name)
         digest = file_sha256(target)
         if known == digest:
-            return target, False
+            return target, None, False
         if known is None:  # put there by hand: keep it if it parses, and record it
             validate(target)
-            _record(folder, target.name, digest)
-            return target, False
+            return target, digest, False
     data = read_source(mirror, rel, timeout)
     with atomic_path(target) as tmp:  # parsed before it is renamed into place
         tmp.write_bytes(data)
@@ -248,8 +289,7 @@ def _fetch_one(mirror: str, rel: str, dest: Path, timeout: float, validate) -> t
             validate(tmp)
         except InputError as err:
             raise InputError(src, err.line, err.expected, err.found) from None
-    _record(folder, target.name, sha256_bytes(data))
-    return target, True
+    return target, sha256_bytes(data), True
 
 
 def fetch(
@@ -262,30 +302,47 @@ def fetch(
 ) -> list[Path]:
     """Make ``DEST/{subject}/`` hold the subject's ASF and the given trials' AMCs; return the paths.
 
-    Present files whose sha256 matches the manifest are kept; everything else is downloaded,
-    parsed (the AMC against the ASF) and renamed into place, so a failure leaves nothing behind.
+    Present files whose sha256 matches the manifest are kept; everything else is downloaded and
+    parsed (the AMC against the ASF). All or nothing: every argument is checked and the lock
+    opened before the first download, and the files are put in place (with the manifest, under
+    the lock) only once every one of them is had, so a refusal leaves none behind.
     """
     dest = Path(dest)
-    check_writable(dest / subject_id(subject), folder=True)
+    rels = [asf_name(subject)] + [amc_name(subject, t) for t in trials]
+    folder = dest / subject_id(subject)
+    check_writable(folder, folder=True)
+    with _locked(folder):  # a lock that cannot be had is refused before anything is fetched
+        pass
     skeleton: list[Skeleton] = []
 
     def check_asf(p: Path) -> None:
         skeleton.append(parse_asf(p))
 
-    asf, got = _fetch_one(mirror, asf_name(subject), dest, timeout, check_asf)
-    if got:
-        log(f"fetched {source_of(mirror, asf_name(subject))} → {asf}")
-    out = [asf]
-    for t in trials:
-        rel = amc_name(subject, t)
+    def check_amc(p: Path) -> None:
+        if not skeleton:
+            skeleton.append(parse_asf(folder / Path(rels[0]).name))
+        parse_amc(p, skeleton[0])
 
-        def check_amc(p: Path) -> None:
-            if not skeleton:
-                skeleton.append(parse_asf(asf))
-            parse_amc(p, skeleton[0])
-
-        path, got = _fetch_one(mirror, rel, dest, timeout, check_amc)
-        if got:
-            log(f"fetched {source_of(mirror, rel)} → {path}")
-        out.append(path)
+    out: list[Path] = []
+    record: dict[str, str] = {}
+    fetched: list[str] = []
+    with all_or_nothing() as commit:
+        for k, rel in enumerate(rels):
+            path, digest, got = _fetch_one(
+                mirror, rel, dest, timeout, check_amc if k else check_asf
+            )
+            out.append(path)
+            if digest is not None:
+                record[path.name] = digest
+                if got:
+                    fetched.append(f"fetched {source_of(mirror, rel)} → {path}")
+        if record:
+            with _locked(folder):
+                entries = read_manifest(folder)
+                entries.update(record)
+                text = "".join(f"{d}  {n}\n" for n, d in sorted(entries.items()))
+                write_text(folder / MANIFEST, text)
+                commit()
+    for line in fetched:
+        log(line)
     return out
