@@ -70,7 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _one_line(text: str, limit: int = 400) -> str:
-    text = " ".join(text.split())
+    """One printable line: whitespace runs (a file name's tab or newline) become one space and
+    undecodable bytes of a file name (surrogates) their escapes, so no stream refuses it."""
+    text = " ".join(text.split()).encode("utf-8", "backslashreplace").decode("utf-8")
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
