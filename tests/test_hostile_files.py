@@ -490,10 +490,15 @@ CASES = {
         ["tiny.asf:", "(pairs only)"],
     ),
     # 21: one stderr line
-    "21 graph --auto-degree nan is named as itself": (
+    "21 graph --auto-degree nan: named as itself, before the distances are read": (
         ["graph", "distances.h5", "segments.h5", "-o", "g.graphml", "--auto-degree", "nan"],
-        None,
-        ["ERROR --auto-degree:"],
+        replace("distances.h5", "distances", np.full((18, 18), b"x")),  # read first: named
+        ["ERROR --auto-degree: expected --auto-degree ≥ 0, found nan"],
+    ),
+    "21 graph --successor-factor 0 before the distances are read": (
+        ["graph", "distances.h5", "segments.h5", "-o", "g.graphml", "--successor-factor", "0"],
+        replace("distances.h5", "distances", np.full((18, 18), b"x")),
+        ["ERROR --successor-factor:"],
     ),
 }
 

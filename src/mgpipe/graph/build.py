@@ -85,6 +85,7 @@ def build_graph(
     opt = _Options(
         successor_factor, self_edges, local_minima, prune, auto_quantile, auto_coverage, auto_degree
     )
+    check_graph_options(threshold, successor_factor, auto_quantile, auto_coverage, auto_degree)
     _check_inputs(dist, seg, natural_next, opt)
     pool = MinimaPool.of(dist, natural_next, self_edges) if local_minima else None
     t, info = _choose_threshold(dist, natural_next, threshold, opt, pool)
@@ -104,6 +105,33 @@ def build_graph(
     removed = _removed(n, nodes, dead)
     summary = _summary(edges, n, nodes, seg_clip, t, info, dead, opt)
     return GraphResult(edges=edges, nodes=nodes, threshold=t, summary=summary, removed=removed)
+
+
+def check_graph_options(
+    threshold: float | str = "auto",
+    successor_factor: float = SUCCESSOR_FACTOR,
+    auto_quantile: float = AUTO_QUANTILE,
+    auto_coverage: float = AUTO_COVERAGE,
+    auto_degree: float = AUTO_DEGREE,
+) -> None:
+    """``build_graph``'s values, each named by its own error, checked before any file is read
+    (a bad one is reported at once, not after the distances)."""
+    opt = _Options(successor_factor, False, False, True, auto_quantile, auto_coverage, auto_degree)
+    factor = opt.successor_factor
+    if not (factor > 0 and np.isfinite(factor)):
+        raise InputError.of_param(
+            "successor_factor", "expected --successor-factor > 0", f"found {factor}"
+        )
+    if isinstance(threshold, str):
+        if threshold != "auto":
+            raise InputError.of_param(
+                "threshold", "expected --threshold a number or 'auto'", f"found {threshold!r}"
+            )
+        _check_auto(opt)
+    elif not (np.isfinite(float(threshold)) and float(threshold) >= 0):
+        raise InputError.of_param(
+            "threshold", "expected --threshold ≥ 0 (or 'auto')", f"found {float(threshold)}"
+        )
 
 
 def _check_inputs(dist: Any, seg: Segments | None, natural_next: np.ndarray, opt: _Options) -> None:

@@ -7,7 +7,7 @@ import time
 
 from ...core.errors import InputError
 from ...graph.blocks import MAX_SHARDS, parse_shard
-from ...graph.build import build_graph, format_summary
+from ...graph.build import build_graph, check_graph_options, format_summary
 from ...graph.distance import parse_weights, write_distances
 from ...graph.distances_file import open_distances
 from ...graph.graph_file import json_path, write_graph
@@ -250,6 +250,13 @@ def _merge(args: argparse.Namespace) -> int:
 
 
 def _graph(args: argparse.Namespace) -> int:
+    check_graph_options(
+        args.threshold,
+        args.successor_factor,
+        args.auto_quantile,
+        args.auto_coverage,
+        args.auto_degree,
+    )  # before the files are read
     seg = read_segments(args.segments, frames=False)
     with open_distances(args.distances) as df:
         if df.segments_fingerprint != seg.fingerprint:
