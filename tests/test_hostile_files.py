@@ -591,3 +591,20 @@ def test_render_refused_on_a_full_disk_keeps_none_of_its_figures(
     assert not (work / "a.gif").exists()
     assert not list(work.glob("pl/*.png"))
     assert not list(work.rglob(".*.tmp"))
+
+
+def test_a_graph_whose_summary_cannot_be_written_keeps_no_graphml(built: Path, tmp_path) -> None:
+    """GraphML and graph.json are one output: the JSON refused, the GraphML goes too."""
+    from mgpipe.core.errors import InputError
+    from mgpipe.graph.build import build_graph
+    from mgpipe.graph.distances_file import open_distances
+    from mgpipe.graph.graph_file import write_graph
+    from mgpipe.graph.segments import read_segments
+
+    seg = read_segments(built / "segments.h5", frames=False)
+    with open_distances(built / "distances.h5") as df:
+        result = build_graph(df.distances[()], seg)
+    (tmp_path / "g.json").mkdir()  # where the summary goes: a folder
+    with pytest.raises(InputError, match="g.json"):
+        write_graph(tmp_path / "g.graphml", result, seg, segments_fingerprint=seg.fingerprint)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.json"]

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import networkx as nx
 import numpy as np
 
-from ..io.atomic import atomic_path, write_text
+from ..io.atomic import all_or_nothing, atomic_path, write_text
 
 if TYPE_CHECKING:
     from .build import GraphResult
@@ -166,13 +166,7 @@ def write_graph(
     segments_fingerprint: str,
     extra: dict[str, Any] | None = None,
 ) -> Path:
-    """Write GraphML and the JSON summary beside it (both atomically); returns the JSON path."""
-    with atomic_path(path) as tmp:
-        with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
-            for chunk in graphml_chunks(
-                result, seg, segments_fingerprint=segments_fingerprint, extra=extra
-            ):
-                fh.write(chunk)
+    """Write GraphML and the JSON summary beside it (both or neither); returns the JSON path."""
     doc = {
         "graph": str(Path(path).name),
         "segments_fingerprint": segments_fingerprint,
@@ -181,5 +175,12 @@ def write_graph(
         "removed": result.removed,
     }
     jp = json_path(path)
-    write_text(jp, json.dumps(doc, indent=2, sort_keys=True) + "\n")
+    with all_or_nothing():
+        with atomic_path(path) as tmp:
+            with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
+                for chunk in graphml_chunks(
+                    result, seg, segments_fingerprint=segments_fingerprint, extra=extra
+                ):
+                    fh.write(chunk)
+        write_text(jp, json.dumps(doc, indent=2, sort_keys=True) + "\n")
     return jp

@@ -20,7 +20,7 @@ from ..core.errors import InputError
 from ..core.skeleton import Motion
 from ..graph.segments import Segments
 from ..io.amc import format_amc_frames, format_amc_head
-from ..io.atomic import atomic_path, check_room, disk_full, disk_full_error
+from ..io.atomic import all_or_nothing, atomic_path, check_room, disk_full, disk_full_error
 from ..io.pathtable import format_path
 from ..motion.kinematics import Rig, pose_to_channels
 from ..motion.rotations import Unwrap
@@ -249,6 +249,7 @@ def write_stream(
     chunk (its bytes per frame × N); rename both into place only when everything is written.
     ``steps_seen``: the walk's steps as the chunks are made (appended to meanwhile)."""
     with contextlib.ExitStack() as stack:
+        stack.enter_context(all_or_nothing())  # the motion and its path.tsv, both or neither
         tmp = stack.enter_context(atomic_path(out))
         fh = stack.enter_context(open(tmp, "wb"))
         tsv = None
