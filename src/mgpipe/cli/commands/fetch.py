@@ -26,7 +26,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--dest", default="resources/cmu", help="folder to fill (default: resources/cmu)"
     )
     parser.add_argument(
-        "--timeout", type=positive, default=10.0, help="seconds each file's whole download may take (> 0; default 10)"
+        "--timeout",
+        type=positive,
+        default=10.0,
+        help="seconds each file's whole download may take (> 0; default 10)",
     )
     parser.set_defaults(func=_run)
 
