@@ -225,6 +225,17 @@ CASES = {
         set_attr("c1.h5", "name", "a\tb"),
         ["c1.h5:"],
     ),
+    "3 render: a clip named with U+2029 in a crafted segments file": (
+        RENDER,
+        replace(
+            "segments.h5",
+            "clip_names",
+            np.array([b"w1", "w\u2029".encode()], dtype=h5py.string_dtype("utf-8", 8)),
+            chunks=True,
+            fletcher32=True,
+        ),
+        ["segments.h5: expected"],
+    ),
     "13 metrics: a path.tsv clip name with a CR": (
         [*MET, "--path", "path.tsv"],
         path_row("clip", "w\r2", 1),
