@@ -16,6 +16,7 @@ from ..core.errors import InputError
 from ..io.h5 import FORMAT_VERSION, H5Input, open_h5
 from ..io.h5layout import FLOAT, attr_choice, attr_int, attr_text, bad, declared
 from .blocks import MAX_SHARDS
+from .metrics.root_motion import describe as describe_root
 from .sparse_layout import read_sparse
 
 if TYPE_CHECKING:
@@ -82,6 +83,8 @@ def header(
         "shards": s,
         "segments_fingerprint": seg.fingerprint,
         "weights": ",".join(f"{k}={v:g}" for k, v in sorted(weights.items())),
+        "root_motion": describe_root(plan.kernel.root_weights),
+        "root_motion_units": plan.kernel.root_units,
     }
 
 
