@@ -257,7 +257,7 @@ CASES = {
         f"6/9 synthesize --follow {spec}": (
             [*SYN, "--follow", spec],
             None,
-            ["ERROR <--follow>: expected"],
+            ["ERROR --follow: expected"],
         )
         for spec in (
             "circle:1e308",

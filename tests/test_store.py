@@ -3,6 +3,7 @@ shared)."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -85,6 +86,7 @@ def test_convert_is_deterministic(tmp_path, tiny_asf, tiny_amc):
 def test_cli_convert_export_info(tmp_path, tiny_asf, tiny_amc, capsys):
     h5 = tmp_path / "c.h5"
     assert main(["convert", str(tiny_asf), str(tiny_amc), "-o", str(h5)]) == 0
+    assert capsys.readouterr().out == f"wrote {h5}: 3 frames (0.0 s at 120 fps), 4 joints\n"
     assert main(["export", str(h5), "-o", str(tmp_path / "c.amc")]) == 0
     skel = parse_asf(tiny_asf)
     np.testing.assert_allclose(
@@ -142,5 +144,27 @@ def test_existing_output_survives_failure(tmp_path, tiny_asf, tiny_amc):
     assert out.read_bytes() == before
 
 
-def test_info_rejects_non_hdf5(tmp_path, tiny_amc):
-    assert main(["info", str(tiny_amc)]) == 2
+def test_info_rejects_a_file_mgpipe_does_not_read(tmp_path):
+    other = tmp_path / "notes.md"
+    other.write_text("# notes\n")
+    assert main(["info", str(other)]) == 2
+
+
+@pytest.mark.parametrize("root_y, where", [("-30", "under"), ("40", "over")])
+def test_convert_refuses_a_motion_that_does_not_fit_its_skeleton(tmp_path, tiny_asf, root_y, where):
+    """Issue 22 #6: an AMC whose feet stay far under or over the ground (another skeleton's, or
+    another unit) is refused, naming the clip and the measure; dof counts were checked before."""
+    amc = tmp_path / "other.amc"
+    text = (FIXTURES / "tiny.amc").read_text()
+    amc.write_text(re.sub(r"(?m)^root (\S+) 17 ", rf"root \1 {root_y} ", text))
+    out = tmp_path / "o.h5"
+    r = subprocess.run(
+        [sys.executable, "-m", "mgpipe", "convert", str(tiny_asf), str(amc), "-o", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2, r.stderr
+    (line,) = r.stderr.strip().splitlines()
+    assert line.startswith(f"ERROR {amc}: expected a motion that fits tiny.asf"), line
+    assert "lowest joint" in line and f"{where} the ground in 95% of frames" in line
+    assert not out.exists()

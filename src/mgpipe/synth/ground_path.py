@@ -257,13 +257,24 @@ def path_from_spec(spec: Any, source: str = "<path>") -> GroundPath:
 
 
 _WHAT = "a path JSON file, inline JSON or SHAPE:SIZE[:LENGTH] (shapes: " + ", ".join(SHAPES) + ")"
+_INLINE = "<inline>"  # where an inline spec's errors are; shown as the parameter ``follow``
 
 
 def load_path(arg: str) -> GroundPath:
-    """``--follow`` argument: a JSON file, inline JSON (``{…}``) or ``SHAPE:SIZE[:LENGTH]``."""
+    """``--follow`` argument: a JSON file, inline JSON (``{…}``) or ``SHAPE:SIZE[:LENGTH]``. An
+    inline spec's error names the parameter ``follow`` (the CLI shows it as ``--follow``)."""
+    try:
+        return _load_path(arg)
+    except InputError as err:
+        if err.file != _INLINE:
+            raise
+        raise InputError.of_param("follow", err.expected, err.found) from None
+
+
+def _load_path(arg: str) -> GroundPath:
     text = arg.strip()
     if text.startswith("{"):
-        return path_from_spec(parse_json(text, "<--follow>"), "<--follow>")
+        return path_from_spec(parse_json(text, _INLINE), _INLINE)
     m = SHAPE_ARG.fullmatch(text)
     if m and not Path(text).is_file():
         spec: dict[str, Any] = {"shape": m.group(1)}
@@ -272,10 +283,10 @@ def load_path(arg: str) -> GroundPath:
                 continue
             if not _NUMBER.fullmatch(raw):  # ASCII decimals, as every number mgpipe reads
                 raise InputError(
-                    "<--follow>", None, f"expected {key} in metres after ':'", f"found {raw!r}"
+                    _INLINE, None, f"expected {key} in metres after ':'", f"found {raw!r}"
                 )
             spec[key] = float(raw)
-        return path_from_spec(spec, "<--follow>")
+        return path_from_spec(spec, _INLINE)
     return path_from_spec(read_json(text, _WHAT), text)
 
 
