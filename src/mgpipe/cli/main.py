@@ -76,20 +76,28 @@ traceback)."""
 DESCRIPTION = "\n\n".join(textwrap.fill(par, 78) for par in _DESCRIPTION.split("\n\n"))
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every subcommand, or with ``command`` only of the module registering it:
+    a stage imports the library it runs and no other (``commands.MODULES``)."""
     parser = Parser(
         prog="mgpipe", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--version", action="version", version=f"mgpipe {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for mod in commands.MODULES:
+    if command in commands.MODULES:
+        mods = [commands.MODULES[command]]
+    else:  # every module, in the order of their first command (pipeline order)
+        mods = list(dict.fromkeys(commands.MODULES.values()))
+    for mod in mods:
         importlib.import_module(f"{commands.__name__}.{mod}").register(sub)
     parser.commands = sub.choices  # type: ignore[attr-defined]  (name → subcommand parser)
     return parser
 
 
 def _one_line(text: str, limit: int = 400) -> str:
-    text = " ".join(text.split())
+    """One printable line: whitespace runs (a file name's tab or newline) become one space and
+    undecodable bytes of a file name (surrogates) their escapes, so no stream refuses it."""
+    text = " ".join(text.split()).encode("utf-8", "backslashreplace").decode("utf-8")
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
@@ -132,8 +140,8 @@ def options_after_files(parser: argparse.ArgumentParser, argv: list[str]) -> lis
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv[0] if argv else None)
     try:
         args = parser.parse_args(options_after_files(parser, argv))
     except UsageError as err:

@@ -43,7 +43,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import h5py
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
@@ -299,12 +298,14 @@ def evaluate(
             report["sources"].append({"name": Path(s).name, **one(s)})
     rows = None
     if path is not None:
-        from ..io.pathtable import read_path
+        from ..io.pathtable import check_path_rows, read_path
 
-        rows = read_path(path)
+        n_out = parse_amc(output, skel).n_frames
+        rows = read_path(path, n_frames=n_out)
     out_labels = None
     if rows is not None and all(r["clip"] in labels for r in rows):
-        out_labels = path_contacts(rows, labels, parse_amc(output, skel).n_frames, fps)
+        check_path_rows(rows, path, clip_frames={k: len(v) for k, v in labels.items()})
+        out_labels = path_contacts(rows, labels, n_out, fps)
         report["contact_labels_output"] = "from the sources through path.tsv"
     else:
         report["contact_labels_output"] = "from the output's own positions"
@@ -376,15 +377,11 @@ def stored_sources(
     HDF5 (a segments file: every clip the graph was built from, retargeted and mirrored ones
     included), checked to be on ``skel``."""
     from ..graph.segments import SEGMENTS_FORMAT, read_segments
+    from ..io.h5 import open_any_h5
     from ..io.store import read_clip
 
-    try:
-        with h5py.File(path, "r") as h5:
-            fmt = h5.attrs.get("format")
-    except (FileNotFoundError, OSError):
-        raise InputError(
-            path, None, "expected a clip or segments HDF5 file", "found none HDF5 can open"
-        ) from None
+    with open_any_h5(path) as h5:  # refuses what reads another file, whatever the format
+        fmt = f"mgpipe-{h5.kind}"
     if fmt == SEGMENTS_FORMAT:
         seg = read_segments(path)
         found, rows = seg.skeleton_sha256, seg.clip_offset

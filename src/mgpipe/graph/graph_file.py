@@ -10,12 +10,13 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
 
-from ..io.atomic import atomic_path, write_text
+from ..io.atomic import all_or_nothing, atomic_path, write_text
 
 if TYPE_CHECKING:
+    import networkx as nx
+
     from .build import GraphResult
     from .segments import Segments
 
@@ -28,6 +29,8 @@ def to_networkx(
     extra: dict[str, Any] | None = None,
 ) -> nx.DiGraph:
     """Sorted nodes and edges with the attributes of docs/formats.md (deterministic GraphML)."""
+    import networkx as nx  # here only: the graph stage writes GraphML without it
+
     graph = nx.DiGraph()
     graph.graph["segments_fingerprint"] = segments_fingerprint
     for key, value in {**result.summary, **(extra or {})}.items():
@@ -85,14 +88,17 @@ def _gml_type(v: Any) -> str:
     return "string"
 
 
-def _gml_value(v: Any) -> str:
-    from xml.sax.saxutils import escape
+def _escape(text: str) -> str:
+    """``xml.sax.saxutils.escape`` (which imports urllib.request and ssl: 0.1 s of start-up)."""
+    return text.replace("&", "&amp;").replace(">", "&gt;").replace("<", "&lt;")
 
+
+def _gml_value(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float):
         return repr(v)
-    return escape(str(v))
+    return _escape(str(v))
 
 
 def graphml_chunks(
@@ -166,13 +172,7 @@ def write_graph(
     segments_fingerprint: str,
     extra: dict[str, Any] | None = None,
 ) -> Path:
-    """Write GraphML and the JSON summary beside it (both atomically); returns the JSON path."""
-    with atomic_path(path) as tmp:
-        with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
-            for chunk in graphml_chunks(
-                result, seg, segments_fingerprint=segments_fingerprint, extra=extra
-            ):
-                fh.write(chunk)
+    """Write GraphML and the JSON summary beside it (both or neither); returns the JSON path."""
     doc = {
         "graph": str(Path(path).name),
         "segments_fingerprint": segments_fingerprint,
@@ -181,5 +181,12 @@ def write_graph(
         "removed": result.removed,
     }
     jp = json_path(path)
-    write_text(jp, json.dumps(doc, indent=2, sort_keys=True) + "\n")
+    with all_or_nothing():
+        with atomic_path(path) as tmp:
+            with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
+                for chunk in graphml_chunks(
+                    result, seg, segments_fingerprint=segments_fingerprint, extra=extra
+                ):
+                    fh.write(chunk)
+        write_text(jp, json.dumps(doc, indent=2, sort_keys=True) + "\n")
     return jp

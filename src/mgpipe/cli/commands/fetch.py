@@ -29,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--timeout",
         type=positive,
         default=10.0,
-        help="seconds to wait for the mirror (> 0; default 10)",
+        help="seconds each file's whole download may take (> 0; default 10)",
     )
     parser.set_defaults(func=_run)
 
