@@ -479,6 +479,20 @@ CASES = {
             ("output_stop 10**17", path_row("output_stop", str(10**17)), "path.tsv:"),
         )
     },
+    "15 metrics: a clip not in the segments": (
+        [
+            "metrics",
+            "out.amc",
+            "--asf",
+            "tiny.asf",
+            "--sources",
+            "segments.h5",
+            "--path",
+            "path.tsv",
+        ],
+        path_row("clip", "zz", 1),
+        "path.tsv:2: expected clips of the segments".split("|"),
+    ),
     "15 render: a clip not in the segments": (
         RENDER,
         path_row("clip", "zz", 1),

@@ -294,7 +294,11 @@ def evaluate(
         n_out = parse_amc(output, skel).n_frames
         rows = read_path(path, n_frames=n_out)
     out_labels = None
-    if rows is not None and all(r["clip"] in labels for r in rows):
+    stored = any(Path(s).suffix.lower() in (".h5", ".hdf5") for s in sources)
+    if rows is not None and (stored or all(r["clip"] in labels for r in rows)):
+        # a clip or segments file names every clip the walk can use: a name it lacks is an error,
+        # as in render and viewer; AMC sources may be a subset, so there the output's own labels
+        # stand in
         check_path_rows(rows, path, clip_frames={k: len(v) for k, v in labels.items()})
         out_labels = path_contacts(rows, labels, n_out, fps)
         report["contact_labels_output"] = "from the sources through path.tsv"
