@@ -49,13 +49,13 @@ from scipy.ndimage import uniform_filter1d
 from ..core.errors import InputError
 from ..core.skeleton import Skeleton
 from ..io.amc import parse_amc
-from ..io.asf import parse_asf
 from ..io.atomic import write_text
 from ..motion.blend import root_global
 from ..motion.contacts import DEFAULT_RULE, clip_contacts, contact_points, walk_contacts
 from ..motion.kinematics import Rig, forward_kinematics, motion_to_pose
 from ..motion.mirror import MIRROR_SUFFIX
 from ..motion.rotations import root_facing
+from .skeletons import load_skeleton
 from .standard import format_standard, number_text, standard_metrics
 
 FEET = ("lfoot", "rfoot")
@@ -141,6 +141,7 @@ def motion_metrics(
     fps: float,
     meters_per_unit: float,
     facing: np.ndarray | None = None,
+    feet: Sequence[str] | None = FEET,
 ) -> dict[str, float]:
     """Smoothness and skating figures of one motion (positions: F × J × 3, ASF units); with the
     root's facing angles (F,) also its left and right turns."""
@@ -162,8 +163,8 @@ def motion_metrics(
         acc = joint_accelerations(positions, fps, meters_per_unit)
         out["accel_max"] = float(acc.max())
         out["accel_p999"] = float(np.percentile(acc, 99.9))
-        if all(foot in joint_names for foot in FEET):  # skeletons without the CMU feet: no skating
-            contact, speed = foot_contact(positions, joint_names, fps, meters_per_unit)
+        if feet and all(foot in joint_names for foot in feet):  # without feet: no skating
+            contact, speed = foot_contact(positions, joint_names, fps, meters_per_unit, feet)
             contact_speed = speed[contact]
             out["contact_fraction"] = float(contact.mean())
             out["skating"] = float(contact_speed.mean()) if contact_speed.size else 0.0
@@ -180,10 +181,11 @@ def planted_skating(
     parents: np.ndarray,
     fps: float,
     meters_per_unit: float,
+    feet: Sequence[str] | None = FEET,
 ) -> tuple[float, float]:
     """Mean and 95th percentile horizontal speed (m/s) of the labelled points (``labels``
     (F, 2, 2) from ``mgpipe.motion.contacts``) over interior frames; NaN without contact points."""
-    idx = contact_points(joint_names, parents)
+    idx = contact_points(joint_names, parents, feet)
     f = positions.shape[0]
     if idx is None or f < 3:
         return float("nan"), float("nan")
@@ -217,7 +219,7 @@ def evaluate(
     sources: Sequence[str | os.PathLike],
     *,
     path: str | os.PathLike | None = None,
-    fps: float = 120.0,
+    fps: float | None = None,
     follow: str | None = None,
 ) -> dict[str, Any]:
     """Metrics of ``output`` and of every source (all AMC on ``asf``) and the output/source ratios.
@@ -225,11 +227,15 @@ def evaluate(
     ``ratios``: against the largest value over the sources (the worst clip); ``ratios_median``:
     against the median source clip (real mocap is the bar, not its worst clip). ``follow`` (a
     ``--follow`` path) adds how the output's root follows it (``ground_path.follow_metrics``).
+    ``fps``: default the output's ``# fps:`` comment (mgpipe writes one), else 120.
     """
     from ..core.checks import check_positive
+    from ..io.amc import amc_fps
 
+    skel = load_skeleton(asf)
+    if fps is None:
+        fps = amc_fps(parse_amc(output, skel).header) or 120.0
     fps = check_positive(fps, "fps")
-    skel = parse_asf(asf)
     rig = Rig.from_skeleton(skel)
     mpu = skel.meters_per_unit
 
@@ -248,11 +254,13 @@ def evaluate(
         roots.append(positions[:, 0, ::2] * mpu)
         kept.append((name, positions))
         facing = root_facing(root_global(root_local, rig.axes[0]))
-        m = motion_metrics(positions, rig.names, fps, mpu, facing)
+        m = motion_metrics(positions, rig.names, fps, mpu, facing, rig.feet)
         if lab is None:
-            lab = labels[name] = clip_contacts(positions, rig.names, rig.parents, fps, mpu)
+            lab = labels[name] = clip_contacts(
+                positions, rig.names, rig.parents, fps, mpu, feet=rig.feet
+            )
         m["skating_planted"], m["skating_planted_p95"] = planted_skating(
-            positions, lab, rig.names, rig.parents, fps, mpu
+            positions, lab, rig.names, rig.parents, fps, mpu, rig.feet
         )
         return m
 
@@ -275,7 +283,8 @@ def evaluate(
         },
         "fps": fps,
         "meters_per_unit": mpu,
-        "contact_rule": f"{'/'.join(FEET)} end height <= {LOW_PERCENTILE:g}th "
+        "contact_rule": f"{'/'.join(rig.feet or ('(no feet)',))} end height <= "
+        f"{LOW_PERCENTILE:g}th "
         f"percentile + {CONTACT_MARGIN_M} m and |v_y| <= "
         f"{CONTACT_VSPEED_MPS} m/s",
         "contact_rule_planted": DEFAULT_RULE.describe(),
@@ -308,7 +317,9 @@ def evaluate(
     if rows is not None:
         out.update(path_metrics(rows))
     report["output"] = {"name": Path(output).name, **out}
-    report["standard"] = standard_metrics(kept[-1][1], kept[:-1], rig.names, rig.parents, fps, mpu)
+    report["standard"] = standard_metrics(
+        kept[-1][1], kept[:-1], rig.names, rig.parents, fps, mpu, rig.feet
+    )
     if report["sources"]:
         report["turn_balance"] = {
             "output_left_deg": out["turn_left_deg"],

@@ -23,7 +23,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--asf", default=None, help="for an AMC: its skeleton, to say where the motion goes"
     )
     parser.add_argument(
-        "--fps", type=positive, default=120.0, help="for an AMC: its frame rate (default 120)"
+        "--fps",
+        type=positive,
+        default=None,
+        help="for an AMC: its frame rate (default: its '# fps:' comment, which mgpipe writes; "
+        "else 120)",
     )
     parser.set_defaults(func=_info)
 
