@@ -8,6 +8,7 @@ those files' lines), one mutation per case.
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
@@ -24,6 +25,22 @@ def sub(text: str, old: str, new: str, count: int = 1) -> str:
 
 
 RAD = sub(ASF, "angle deg", "angle rad")
+
+
+def amc_in_radians(text: str) -> str:
+    """The same motion written in radians (the root's first three values are translations): a
+    valid file whose body still stands on the ground, as ``convert`` checks."""
+    out = []
+    for ln in text.replace(":DEGREES", ":RADIANS").splitlines(keepends=True):
+        name, *vals = ln.split()
+        if vals and name[0].isalpha():
+            keep = 3 if name == "root" else 0
+            vals = vals[:keep] + [repr(math.radians(float(v))) for v in vals[keep:]]
+            ln = " ".join([name, *vals]) + "\n"
+        out.append(ln)
+    return "".join(out)
+
+
 # name: (mutated file, its text, expected line or None (no line) or "ok", text in the message)
 CASES: dict[str, tuple[str, str | bytes, int | str | None, str]] = {
     # ---- ASF
@@ -261,7 +278,7 @@ CASES: dict[str, tuple[str, str | bytes, int | str | None, str]] = {
         "",
     ),
     "amc valid: CRLF and tabs": ("amc", AMC.replace("\n", "\r\n").replace(" ", "\t"), "ok", ""),
-    "amc valid: radians": ("amc", sub(AMC, ":DEGREES", ":RADIANS"), "ok", ""),
+    "amc valid: radians": ("amc", amc_in_radians(AMC), "ok", ""),
     "amc valid: +1 frame number": ("amc", sub(AMC, "\n1\n", "\n+1\n"), "ok", ""),
     "amc valid: exponents and signs": (
         "amc",

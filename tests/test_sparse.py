@@ -244,6 +244,16 @@ def test_real_datasets_same_graph_sparse_and_dense(name, real_segments, tmp_path
             same_graph(build_graph(sp, seg), want)
             if want_lm.summary["auto_coverage_reached"]:
                 same_graph(build_graph(sp, seg, local_minima=True), want_lm)
+            elif want_lm.summary["ceiling_bound"]:
+                # the dense stage stopped at the ceiling because more coverage lies above it:
+                # the sparse stage sees that when its stored pairs show it, else it asks for a
+                # larger radius; never another graph
+                try:
+                    got = build_graph(sp, seg, local_minima=True)
+                except InputError as err:
+                    assert "auto-coverage" in str(err) and "keep-quantile" in str(err)
+                else:
+                    same_graph(got, want_lm)
             else:  # the dense stage fell back to the best coverage: needs pairs above any radius
                 with pytest.raises(InputError, match="auto-coverage"):
                     build_graph(sp, seg, local_minima=True)

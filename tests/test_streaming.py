@@ -169,4 +169,5 @@ def test_frames_out_of_range_are_one_error(built, tmp_path, capsys, value) -> No
 def test_max_frames_is_documented_in_help(capsys) -> None:
     with pytest.raises(SystemExit):
         run(["synthesize", "--help"])
-    assert "MAX_FRAMES" in capsys.readouterr().out
+    # the cap as a number a user reads, not the constant's name (issue 22 #10)
+    assert f"{MAX_FRAMES:,}" in " ".join(capsys.readouterr().out.split())

@@ -150,10 +150,11 @@ def _levels(quantile: float) -> np.ndarray:
     return levels
 
 
-def _first_covering(cover: _CoverageProbe, lo: int, coverage: float) -> int:
-    """The smallest level from ``lo`` whose coverage reaches ``coverage`` (or the best coverage
-    any level reaches): doubling the level, then bisection (coverage only grows with t)."""
-    top = cover.top
+def _first_covering(cover: _CoverageProbe, lo: int, coverage: float, top: int | None = None) -> int:
+    """The smallest level from ``lo`` (to ``top``) whose coverage reaches ``coverage`` (or the
+    best coverage any level reaches): doubling the level, then bisection (coverage only grows
+    with t)."""
+    top = cover.top if top is None else top
     if cover(lo) >= coverage:
         return lo
     hi = lo
@@ -168,6 +169,19 @@ def _first_covering(cover: _CoverageProbe, lo: int, coverage: float) -> int:
         else:
             lo = mid
     return hi
+
+
+def _last_level_under(cover: _CoverageProbe, lo: int, cap: float) -> int:
+    """The largest level from ``lo`` whose threshold is at most ``cap`` (``t_at(lo) <= cap``):
+    bisection, thresholds only grow with the level."""
+    hi = cover.top + 1  # t_at(hi) > cap, or past the end
+    while lo + 1 < hi:
+        mid = (lo + hi) // 2
+        if cover.t_at(mid) <= cap:
+            lo = mid
+        else:
+            hi = mid
+    return lo
 
 
 def auto_threshold(
@@ -204,14 +218,32 @@ def auto_threshold(
     levels = _levels(quantile)
     cover = _CoverageProbe(dist, natural_next, vals, levels, self_edges, pool, coverage)
     lo = min(int(np.searchsorted(levels, quantile - 1e-12)), cover.top)
-    k = _first_covering(cover, lo, coverage)
-    t, level, reached = cover.t_at(k), float(levels[k]), bool(cover(k) >= coverage)
-    rule = f"max(q{quantile:.3g}, smallest quantile with largest SCC >= {coverage:g})"
-    info: dict[str, Any] = {}
     nat = natural_distances(dist, natural_next) if ceiling > 0 else np.zeros(0)
     nat = nat[np.isfinite(nat)]
-    if nat.size:  # a ceiling needs natural successors
-        cap = max(cover.t_at(lo), float(np.quantile(nat, ceiling)))
+    cap = max(cover.t_at(lo), float(np.quantile(nat, ceiling))) if nat.size else None
+    k = None
+    if cap is not None:
+        # Search only up to the ceiling: the answer never lies above it, and sparse distances
+        # know the graph only up to their radius (which need then reach the ceiling alone).
+        below = _last_level_under(cover, lo, cap)
+        if cover(below) >= coverage:
+            k = _first_covering(cover, lo, coverage, top=below)
+        elif not local_minima:  # a complete graph covers: the first covering level is above
+            k = below + 1
+        else:  # local minima may never cover: is more coverage to be had above the ceiling?
+            more = cover._cover_stored()  # every pooled pair (sparse: every stored one)
+            if more > cover(below):
+                k = below + 1  # the best coverage lies above: the ceiling binds
+            elif not cover.sparse:  # the best coverage is reached under the ceiling
+                k = _first_covering(cover, lo, coverage, top=below)
+            # sparse, nothing more under the radius: what lies above it decides (below)
+    if k is None:  # no ceiling, or local minima whose best coverage may lie under it
+        k = _first_covering(cover, lo, coverage)
+    t, level = cover.t_at(k), float(levels[k])
+    reached = bool(cover(k) >= coverage) if cap is None or t <= cap else False
+    rule = f"max(q{quantile:.3g}, smallest quantile with largest SCC >= {coverage:g})"
+    info: dict[str, Any] = {}
+    if cap is not None:  # a ceiling needs natural successors
         rule = f"min({rule}, max(q{quantile:.3g}, natural-successor q{ceiling:g}))"
         info = {"ceiling": float(cap), "ceiling_bound": bool(t > cap)}
         if t > cap:
