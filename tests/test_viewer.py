@@ -26,7 +26,7 @@ from mgpipe.viz.viewer import (
     BLEND_COLOR,
     DATA_ID,
     SCENE_ID,
-    SKELETON_COLOR,
+    SIDE_COLORS,
     build_html,
     frame_step,
     load_motion,
@@ -137,6 +137,30 @@ def test_first_pose_drawn_by_the_figure_is_frame_0(walk, page):
     bones = np.array(data["bones"])
     ends = xyz[1 : 3 * len(bones) : 3]  # each bone's second vertex = its child joint
     np.testing.assert_allclose(ends, pos0[bones[:, 1]][:, [2, 0, 1]], atol=1e-4)
+
+
+def test_bones_are_coloured_by_side_as_in_the_gif(walk, page):
+    """Left limbs blue, right red, spine and head grey (the GIF's colours; issue 22 #12), in the
+    scene's figure trace at frame 0 and in the player's colours for a blend frame."""
+    text = page.read_text(encoding="utf-8")
+    data = read_viewer_data(text)
+    a = text.index('id="mgpipe-viewer-figures">') + len('id="mgpipe-viewer-figures">')
+    scene = json.loads(text[a : text.index("</script>", a)])["scene"]
+    colour = scene["data"][2]["line"]["color"]
+    names = data["joints"]
+    child = {names[j]: 3 * i for i, (_, j) in enumerate(data["bones"])}
+    blue, red, grey = "#1f77b4", "#d62728", "#373737"  # render.animation's LEFT, RIGHT, CENTRE
+    assert list(SIDE_COLORS) == [grey, blue, red]
+    for bone, want in [("lfemur", blue), ("ltibia", blue), ("lhumerus", blue), ("lhipjoint", blue)]:
+        assert colour[child[bone]] == colour[child[bone] + 1] == want, bone
+    for bone in ("rfemur", "rfoot", "rradius", "rclavicle"):
+        assert colour[child[bone]] == colour[child[bone] + 1] == red, bone
+    for bone in ("lowerback", "thorax", "head"):
+        assert colour[child[bone]] == grey, bone
+    assert colour[3 * len(data["bones"])] == grey  # the head's ball
+    legend = {t["name"]: t["line"]["color"] for t in scene["data"][3:]}
+    assert legend["left limbs"] == blue and legend["right limbs"] == red
+    assert legend["spine and head (orange while blending)"] == grey
 
 
 # --------------------------------------------------------------------------------------------
@@ -252,6 +276,7 @@ def _pixels_near(img: np.ndarray, color: str, tol: int = 24) -> int:
 WAIT = """(async () => {{ const V = window.mgpipeViewer; await V.ready; V.seek({k});
   while (V.shown() !== {k}) await new Promise(r => requestAnimationFrame(r)); }})()"""
 
+TRACE_COLOURS = f"document.getElementById('{SCENE_ID}').data[2].line.color"
 
 RESTARTS = """(async () => { const V = window.mgpipeViewer;
   for (let i = 0; i < 8; i++) {
@@ -265,18 +290,24 @@ RESTARTS = """(async () => { const V = window.mgpipeViewer;
 @pytest.mark.slow
 def test_renders_in_chromium(walk, page, tmp_path):
     """Opened by headless Chromium: no JavaScript error, no network request, a picture that is
-    not blank and shows the skeleton, the orange skeleton and BLEND label during a blend, and
+    not blank and shows the bones in their side colours, the spine orange and BLEND label during a
+    blend, and
     playback that moves on with the clock."""
     with _browser() as b:
         b.send("Network.enable")
         b.open(page)
         b.evaluate(WAIT.format(k=0))
         shot = b.screenshot(tmp_path / "viewer.png")
+        rest_colours = b.evaluate(TRACE_COLOURS)
         img = np.asarray(Image.open(shot).convert("RGB"))
         data = b.evaluate("window.mgpipeViewer.data.windows[1]")
         k_blend = int(np.ceil((data[0] + 4) / 4))  # an embedded frame inside the second blend
         b.evaluate(WAIT.format(k=k_blend))
         blend_img = np.asarray(Image.open(b.screenshot(tmp_path / "blend.png")).convert("RGB"))
+        blend_colours = b.evaluate(TRACE_COLOURS)
+        d = b.evaluate("window.mgpipeViewer.data")
+        bone_sides = d["bone_sides"]
+        named_sides = {d["joints"][j]: s for (_, j), s in zip(d["bones"], bone_sides)}
         label = b.evaluate("document.getElementById('mg-blend').textContent")
         # starting to play right after a jump, repeatedly (the first tick's clock may read
         # earlier than the jump: that once drew frame -1)
@@ -300,9 +331,17 @@ def test_renders_in_chromium(walk, page, tmp_path):
     assert all(u.startswith(("file:", "data:", "blob:", "about:")) for u in requests), requests
     assert img.shape[:2] == (800, 1280)
     assert img.reshape(-1, 3).std(axis=0).mean() > 10, "the screenshot is blank"
-    assert _pixels_near(img, SKELETON_COLOR) > 500, "no skeleton-coloured pixels"
+    # the bones the player drew keep their sides (clip colours share the blue and red, so the
+    # trace is read, not the pixels); the spine and head turn orange while blending
+    centre, left, right = SIDE_COLORS
+    n = 3 * len(bone_sides)
+    for colours, mid in ((rest_colours, centre), (blend_colours, BLEND_COLOR)):
+        want = [(mid, left, right)[s] for s in bone_sides for _ in range(3)]
+        assert colours[:n] == want
+        assert colours[n : n + 3] == [mid] * 3  # the head's ball
+    assert {"ltibia": 1, "rtibia": 2, "thorax": 0}.items() <= named_sides.items()
     assert _pixels_near(img, BLEND_COLOR) < 50  # frame 0 is no blend...
-    assert _pixels_near(blend_img, BLEND_COLOR) > 500  # ...but this one is
+    assert _pixels_near(blend_img, BLEND_COLOR) > 300  # ...but this one is (the spine and head)
     assert label.startswith("BLEND ")
     assert shown > k_blend, "playback did not move on"
 

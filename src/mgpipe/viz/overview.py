@@ -20,6 +20,8 @@ import numpy as np
 
 from ..evaluate.metrics import format_report
 from ..io.atomic import write_text
+from .render.camera import body_sides
+from .viewer.data import SIDE_COLORS
 from .viewer.motion import load_motion
 
 #: Seconds of motion the page holds (from the start): 2 minutes at 30 fps and 31 joints is
@@ -96,15 +98,6 @@ draw(); requestAnimationFrame(tick);
 """
 
 
-def _side(name: str) -> int:
-    """0 centre, 1 left, 2 right: CMU joint names start with l or r for a side."""
-    if name.startswith("l") and name not in ("lowerback", "lowerneck"):
-        return 1
-    if name.startswith("r") and name != "root":
-        return 2
-    return 0
-
-
 def _table(rows: list[tuple[str, str]], head: tuple[str, str] = ("", "")) -> str:
     cells = "".join(f"<tr><td>{html.escape(k)}</td><td>{html.escape(v)}</td></tr>" for k, v in rows)
     return f"<table><tr><th>{head[0]}</th><th>{head[1]}</th></tr>{cells}</table>"
@@ -156,8 +149,8 @@ def write_overview(
     data = {
         "fps": m.fps / step,
         "parents": [int(p) for p in m.parents],
-        "side": [_side(n) for n in m.joint_names],
-        "colours": ["#555555", "#1f77b4", "#d62728"],
+        "side": body_sides(m.joint_names).tolist(),
+        "colours": list(SIDE_COLORS),
         "positions": base64.b64encode(pos.tobytes()).decode("ascii"),
     }
     shown = pos.shape[0] * step / m.fps

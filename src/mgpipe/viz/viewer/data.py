@@ -8,6 +8,8 @@ import json
 import numpy as np
 
 from ...core.errors import InputError
+from ..render.animation import CENTRE, LEFT, RIGHT
+from ..render.camera import body_sides
 from ..render.canvas import clip_colors
 from .motion import ViewerMotion
 
@@ -17,8 +19,9 @@ FIGURES_ID = "mgpipe-viewer-figures"
 SCENE_ID = "mgpipe-scene"
 TIMELINE_ID = "mgpipe-timeline"
 SCALE = 1e-4  # metres per stored integer unit
-SKELETON_COLOR = "#1b2a4a"  # dark navy: stands out on white and against every clip colour
-BLEND_COLOR = "#e8590c"  # the skeleton while a blend is in progress
+# centre, left, right bones: the GIF's colours (``render.animation``), sides by ``body_sides``
+SIDE_COLORS = tuple("#{:02x}{:02x}{:02x}".format(*c) for c in (CENTRE, LEFT, RIGHT))
+BLEND_COLOR = "#e8590c"  # the centre bones (spine, head) while a blend is in progress
 SEAM_COLOR = "#000000"  # transition marks on the trail and the timeline
 SHADOW_COLOR = "#c8c8c8"
 SCENE_HEIGHT = 2.4  # m: the scene's vertical range (at least)
@@ -44,6 +47,7 @@ def viewer_data(m: ViewerMotion, fps_view: float = 30.0) -> dict:
     q = np.round(m.positions[frames] / SCALE).astype(np.int64)  # (K, J, 3)
     bones = [[int(p), j] for j, p in enumerate(m.parents.tolist()) if p >= 0]
     head = m.joint_names.index("head") if "head" in m.joint_names else -1
+    sides = body_sides(m.joint_names)
     colors = _hex(clip_colors(len(m.clip_names)))
     nb = m.blend
     windows = [
@@ -67,7 +71,8 @@ def viewer_data(m: ViewerMotion, fps_view: float = 30.0) -> dict:
         "positions": q.reshape(-1).tolist(),
         "clips": m.clip_names,
         "clip_colors": colors,
-        "skeleton_color": SKELETON_COLOR,
+        "side_colors": list(SIDE_COLORS),
+        "bone_sides": [int(sides[j]) for _, j in bones],  # 0 centre, 1 left, 2 right
         "blend_color": BLEND_COLOR,
         "shadow_color": SHADOW_COLOR,
         "blend": nb,

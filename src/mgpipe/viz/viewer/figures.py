@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .data import SEAM_COLOR, SKELETON_COLOR
+from .data import SEAM_COLOR
 from .motion import ViewerMotion
 
 
@@ -31,6 +31,17 @@ def _figure_vertices(q: np.ndarray, bones: np.ndarray, head: int) -> np.ndarray:
         mid = (q[head] + q[bones[bones[:, 1] == head, 0][0]]) / 2
         parts.append(np.stack([mid, mid, np.full(3, np.nan)]))
     return np.concatenate(parts + [shadow])
+
+
+def skeleton_colors(data: dict, blending: bool) -> list[str]:
+    """Per vertex of the figure trace: each bone's side colour (its two points and the gap), the
+    head's ball as the centre, the shadow grey; the centre turns ``blend_color`` while blending
+    (the limbs keep their sides). ``player.js`` builds the same list per frame."""
+    centre = data["blend_color"] if blending else data["side_colors"][0]
+    side = [centre, *data["side_colors"][1:]]
+    out = [side[s] for s in data["bone_sides"] for _ in range(3)]
+    out += [centre] * 3 if data["head"] >= 0 else []
+    return out + [data["shadow_color"]] * (3 * len(data["bone_sides"]))
 
 
 def _none(values: list) -> list:
@@ -60,12 +71,9 @@ def scene_figure(data: dict, m: ViewerMotion) -> dict:
     bones = np.asarray(data["bones"], dtype=np.int64).reshape(-1, 2)
     q0 = np.asarray(data["positions"][: 3 * len(data["joints"])], dtype=float) * data["scale"]
     fx, fy, fz = _plotly_xyz(_figure_vertices(q0.reshape(-1, 3), bones, data["head"]))
-    n_sk = 3 * len(bones) + (3 if data["head"] >= 0 else 0)
     sizes = [2.5] * (3 * len(bones)) + ([11, 0, 0] if data["head"] >= 0 else [])
     sizes += [0] * (3 * len(bones))
-    vertex_colors = [
-        SKELETON_COLOR
-    ] * n_sk  # frame 0 is never a blend + [SHADOW_COLOR] * (3 * len(bones))
+    vertex_colors = skeleton_colors(data, blending=False)  # frame 0 is never a blend
     traces = [
         dict(
             type="scatter3d",
@@ -99,15 +107,18 @@ def scene_figure(data: dict, m: ViewerMotion) -> dict:
             marker=dict(color=vertex_colors, size=sizes, line=dict(width=0)),
             hoverinfo="skip",
             connectgaps=False,
-            name="skeleton (orange while blending)",
-            showlegend=False,  # per-vertex colours: its legend entry is trace 4
+            name="skeleton",
+            showlegend=False,  # per-vertex colours: its legend entries are traces 4-6
         ),
     ]
     # Legend entries of the traces coloured per vertex, which plotly's legend cannot draw (it
     # warns "Invalid color specifier" once per entry and draws black): one colour, no points.
+    centre, left, right = data["side_colors"]
     for name, color, mode in (
         ("root trail (colour: source clip)", colors[int(m.row_clip[0])], "lines"),
-        ("skeleton (orange while blending)", SKELETON_COLOR, "lines+markers"),
+        ("left limbs", left, "lines+markers"),
+        ("right limbs", right, "lines+markers"),
+        ("spine and head (orange while blending)", centre, "lines+markers"),
     ):
         line = dict(color=color, width=4)
         traces.append(

@@ -35,10 +35,14 @@
     return { X, Y, Z, rx: P[o], rz: P[o + 2] };
   }
   const nSkeleton = 3 * D.bones.length + (D.head >= 0 ? 3 : 0);
-  function colors(c) {
+  // per vertex: each bone in its side's colour, the centre orange while blending (figures.py)
+  function colors(blending) {
+    const side = [blending ? D.blend_color : D.side_colors[0], ...D.side_colors.slice(1)];
     const out = new Array(nSkeleton + 3 * D.bones.length).fill(D.shadow_color);
-    return out.fill(c, 0, nSkeleton);
+    D.bone_sides.forEach((s, i) => out.fill(side[s], 3 * i, 3 * i + 3));
+    return out.fill(side[0], 3 * D.bones.length, nSkeleton);
   }
+  const restColors = colors(false), blendColors = colors(true);
   function status(k) {
     const f = D.frames[k], r = D.rows[rowOf(f)];
     const blending = r[3] === 1 && f < r[0] + D.blend;
@@ -48,7 +52,7 @@
   let k = 0, shown = -1, busy = false, playing = false, t0 = 0, k0 = 0;
   const stats = { drawn: 0, draw_ms: [], intervals: [], last: null, skipped: 0 };
   function draw(k) {
-    const p = pose(k), s = status(k), c = colors(s.blending ? D.blend_color : D.skeleton_color);
+    const p = pose(k), s = status(k), c = s.blending ? blendColors : restColors;
     const lay = {};
     if (follow.checked && !dragging) {  // centre on the root, keep the user's eye offset
       const c = { x: (p.rz - V.mid[0]) * V.unit, y: (p.rx - V.mid[1]) * V.unit,
