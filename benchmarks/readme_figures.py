@@ -240,6 +240,12 @@ def footskate_markdown(text: str) -> str:
 
 
 FORMAT = {"quality": quality_markdown, "studies": studies_markdown, "footskate": footskate_markdown}
+# table → the README section holding it (its note names this command with ``--only`` table)
+SECTIONS = {
+    "quality": "### Feet on the literature's figures",
+    "studies": "### Parameter studies",
+    "footskate": "### Planted feet",
+}
 
 
 def main() -> int:
