@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mgpipe.workflow.studies import COLUMNS as PARAMS
+
 REPO = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
 
@@ -178,12 +180,12 @@ def study_markdown(tsv: Path) -> str:
     """One row per grid point without the seed, means over the seeds."""
     with open(tsv, encoding="utf-8", newline="") as fh:
         rows = list(csv.DictReader(fh, delimiter="\t"))
-    keys = [k for k in rows[0] if "." in k and k != "synthesis.seed"]
+    keys = [k for k in PARAMS if k != "synthesis_seed"]
     varied = [k for k in keys if len({r[k] for r in rows}) > 1]
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for r in rows:
         groups[tuple(r[k] for k in varied)].append(r)
-    seeds = sorted({r.get("synthesis.seed", "") for r in rows})
+    seeds = sorted({r["synthesis_seed"] for r in rows}, key=int)
     head = [*varied, *(label for _, label, _ in STUDY_COLUMNS)]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for point, rs in groups.items():
