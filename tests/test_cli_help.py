@@ -35,7 +35,7 @@ def _subcommands() -> dict[str, argparse.ArgumentParser]:
 
 def test_modules_list_names_every_command_module():
     found = {m.name for m in pkgutil.iter_modules(commands.__path__)}
-    assert set(commands.MODULES) == found
+    assert set(commands.MODULES.values()) == found
 
 
 def test_commands_in_pipeline_order(capsys):

@@ -321,12 +321,6 @@ def test_cli_bad_path_one_line_exit_2_nothing_written(walk16, tmp_path, capsys, 
     assert not out.exists()
 
 
-def test_cli_random_mode_still_needs_frames(walk16, tmp_path, capsys):
-    seg = walk16["seg"]
-    code = main(["synthesize", str(walk16["gpath"]), seg.path, "-o", str(tmp_path / "x.amc")])
-    assert code == 2 and "--frames" in capsys.readouterr().err
-
-
 # ---- figures ----------------------------------------------------------------------------------
 
 

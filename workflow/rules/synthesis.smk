@@ -20,12 +20,36 @@ rule synthesize:
         "logs/{ds}/synthesize.benchmark.tsv"
     conda:
         "../envs/mgpipe.yaml"
+    resources:
+        mem_mb=job_mem_mb("synthesize"),
+        runtime=job_runtime("synthesize"),
     params:
         args=lambda w: stage_options("synthesize", config, w),
         code=stage_hash("synthesize"),
     shell:
         f"{MGPIPE} synthesize -o {{output.amc:q}} --path={{output.path:q}} {{params.args}}"
         " -- {input.graph:q} {input.segments:q} > {log:q} 2>&1"
+
+
+rule export_motion:
+    """The synthesized motion as BVH (a BVH dataset's: on its own hierarchy) or glTF (.glb)."""
+    input:
+        amc="results/{ds}.amc",
+        skeleton=lambda w: clip_files(w.ds)[0],  # the rig, as the clips hold it
+    output:
+        "results/{ds}.{fmt}",
+    log:
+        "logs/{ds}/export_{fmt}.log",
+    wildcard_constraints:
+        fmt="bvh|glb",
+    conda:
+        "../envs/mgpipe.yaml"
+    params:
+        args=lambda w: opts(fps=dataset(w.ds).fps),
+        code=stage_hash("export"),
+    shell:
+        f"{MGPIPE} export --skeleton={{input.skeleton:q}} -o {{output:q}} {{params.args}}"
+        " -- {input.amc:q} > {log:q} 2>&1"
 
 
 rule metrics:
@@ -48,6 +72,9 @@ rule metrics:
         "logs/{ds}/metrics.benchmark.tsv"
     conda:
         "../envs/mgpipe.yaml"
+    resources:
+        mem_mb=job_mem_mb("metrics"),
+        runtime=job_runtime("metrics"),
     params:
         args=lambda w: opts(fps=dataset(job_dataset(w)).fps),
         code=stage_hash("metrics"),
@@ -87,6 +114,9 @@ rule render:
         "logs/{ds}/render.benchmark.tsv"
     conda:
         "../envs/mgpipe.yaml"
+    resources:
+        mem_mb=job_mem_mb("render"),
+        runtime=job_runtime("render"),
     params:
         plots_dir=lambda w, output: str(Path(output.plots[0]).parent),
         code=stage_hash("render"),

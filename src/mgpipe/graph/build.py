@@ -102,6 +102,9 @@ def build_graph(
         auto_degree,
         auto_ceiling,
     )
+    check_graph_options(
+        threshold, successor_factor, auto_quantile, auto_coverage, auto_degree, auto_ceiling
+    )
     _check_inputs(dist, seg, natural_next, opt)
     pool = MinimaPool.of(dist, natural_next, self_edges) if local_minima else None
     t, info = _choose_threshold(dist, natural_next, threshold, opt, pool)
@@ -126,6 +129,43 @@ def build_graph(
         summary["removed_by_clip"] = removed_by_clip(seg, nodes)
     summary["warnings"] = warnings(summary)
     return GraphResult(edges=edges, nodes=nodes, threshold=t, summary=summary, removed=removed)
+
+
+def check_graph_options(
+    threshold: float | str = "auto",
+    successor_factor: float = SUCCESSOR_FACTOR,
+    auto_quantile: float = AUTO_QUANTILE,
+    auto_coverage: float = AUTO_COVERAGE,
+    auto_degree: float = AUTO_DEGREE,
+    auto_ceiling: float = AUTO_CEILING,
+) -> None:
+    """``build_graph``'s values, each named by its own error, checked before any file is read
+    (a bad one is reported at once, not after the distances)."""
+    opt = _Options(
+        successor_factor,
+        False,
+        False,
+        True,
+        auto_quantile,
+        auto_coverage,
+        auto_degree,
+        auto_ceiling,
+    )
+    factor = opt.successor_factor
+    if not (factor > 0 and np.isfinite(factor)):
+        raise InputError.of_param(
+            "successor_factor", "expected --successor-factor > 0", f"found {factor}"
+        )
+    if isinstance(threshold, str):
+        if threshold != "auto":
+            raise InputError.of_param(
+                "threshold", "expected --threshold a number or 'auto'", f"found {threshold!r}"
+            )
+        _check_auto(opt)
+    elif not (np.isfinite(float(threshold)) and float(threshold) >= 0):
+        raise InputError.of_param(
+            "threshold", "expected --threshold ≥ 0 (or 'auto')", f"found {float(threshold)}"
+        )
 
 
 def removed_by_clip(seg: Segments, nodes: np.ndarray) -> dict[str, list[int]]:

@@ -24,7 +24,7 @@ _FRAME = re.compile(rb"(?m)^[ \t]*[0-9]+[ \t]*\r?$")
 
 
 def summarise(
-    path: str | os.PathLike, asf: str | os.PathLike | None = None, fps: float = 120.0
+    path: str | os.PathLike, asf: str | os.PathLike | None = None, fps: float | None = None
 ) -> str:
     """The summary of ``path`` (``asf``: the skeleton of an AMC, for its length and path)."""
     p = Path(path)
@@ -152,8 +152,8 @@ def _asf(p: Path) -> str:
     )
 
 
-def _amc(p: Path, asf: str | os.PathLike | None, fps: float) -> str:
-    from ..io.amc import amc_first_frame_bones
+def _amc(p: Path, asf: str | os.PathLike | None, fps: float | None) -> str:
+    from ..io.amc import amc_first_frame_bones, amc_fps
 
     frames = _count_frames(p)
     with open(p, "rb") as fh:
@@ -161,8 +161,11 @@ def _amc(p: Path, asf: str | os.PathLike | None, fps: float) -> str:
     header = [ln.strip() for ln in head if ln.strip().startswith("#")]
     unit = "radians" if any(ln.strip().upper().startswith(":RADIANS") for ln in head) else "degrees"
     bones = amc_first_frame_bones(p)
+    said = amc_fps(header) if fps is None else None
+    rate = "--fps" if fps is not None else "its '# fps:' comment" if said else "default 120; --fps"
+    fps = fps or said or 120.0
     lines = [
-        f"{p}: AMC motion: {_seconds(frames, fps)} (AMC files do not store a rate; --fps), "
+        f"{p}: AMC motion: {_seconds(frames, fps)} ({rate}), "
         f"{_plural(len(bones), 'bone')} per frame, angles in {unit}",
     ]
     lines += [f"  {ln}" for ln in header[:4]]
@@ -201,11 +204,12 @@ def _root_line(root: np.ndarray) -> str:
 
 def _bvh(p: Path) -> str:
     from ..io.bvh import read_bvh
+    from ..io.bvhrig import bvh_fps
 
     b = read_bvh(p)
     joints = [n for n in b.names if not n.endswith("_End")]
     n = int(b.motion.shape[0])
-    fps = 1.0 / b.frame_time if b.frame_time > 0 else float("nan")
+    fps = bvh_fps(b.frame_time, b.frame_time_text)  # Frame Time 0.008333: 120
     root = b.positions()[:, 0] if n else np.zeros((0, 3))
     travel = float(np.linalg.norm(np.diff(root[:, [0, 2]], axis=0), axis=1).sum()) if n else 0.0
     return (

@@ -6,8 +6,8 @@ import argparse
 import time
 
 from ...core.errors import InputError
-from ...graph.blocks import parse_shard
-from ...graph.build import build_graph, format_summary
+from ...graph.blocks import MAX_SHARDS, parse_shard
+from ...graph.build import build_graph, check_graph_options, format_summary
 from ...graph.distance import parse_weights, write_distances
 from ...graph.distances_file import open_distances
 from ...graph.graph_file import json_path, write_graph
@@ -73,8 +73,8 @@ def _register_distances(sub: argparse._SubParsersAction) -> None:
         "--shard",
         default=None,
         metavar="K/S",
-        help="compute only the K-th of S shards of the rows (join the S files with "
-        "'mgpipe merge-distances': identical to one run)",
+        help=f"compute only the K-th of S shards of the rows, S ≤ {MAX_SHARDS} (join the S "
+        "files with 'mgpipe merge-distances': identical to one run)",
     )
     parser.add_argument(
         "--keep-quantile",
@@ -209,7 +209,8 @@ def _distances(args: argparse.Namespace) -> int:
             threads=args.threads,
             root_motion=root_motion,
         )
-        extra = f"range {info['min']:.4g}–{info['max']:.4g}"
+        lo, hi = info["rows"]
+        extra = f"range {info['min']:.4g}–{info['max']:.4g}" if hi > lo else "no rows"
     else:
         info = write_sparse(
             args.output,
@@ -268,6 +269,14 @@ def _merge(args: argparse.Namespace) -> int:
 
 
 def _graph(args: argparse.Namespace) -> int:
+    check_graph_options(
+        args.threshold,
+        args.successor_factor,
+        args.auto_quantile,
+        args.auto_coverage,
+        args.auto_degree,
+        args.auto_ceiling,
+    )  # before the files are read
     seg = read_segments(args.segments, frames=False)
     with open_distances(args.distances) as df:
         if df.segments_fingerprint != seg.fingerprint:
