@@ -85,7 +85,7 @@ def run(name: str, argv_list: list[list[str]], raw: Path) -> dict:
     """Run a table's commands, keep their output and what made it; return that record."""
     raw.mkdir(parents=True, exist_ok=True)
     shutil.rmtree(raw / "work" / name, ignore_errors=True)
-    t0 = time.time()
+    t0, commit = time.time(), git_commit()  # the code the run starts on
     out = []
     for argv in argv_list:
         print(f"[{name}] {shown(argv)}", file=sys.stderr, flush=True)
@@ -100,7 +100,7 @@ def run(name: str, argv_list: list[list[str]], raw: Path) -> dict:
         "minutes": round((time.time() - t0) / 60, 1),
         "load": round(os.getloadavg()[0], 1),
         "cores": os.cpu_count(),
-        "commit": git_commit(),
+        "commit": commit,
         "machine": platform.machine(),
     }
     (raw / f"{name}.txt").write_text("".join(out), encoding="utf-8")
