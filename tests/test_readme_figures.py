@@ -46,6 +46,6 @@ def test_every_measured_table_says_what_made_it_and_when():
     for name, heading in rf["SECTIONS"].items():
         assert heading in text, heading
         section = " ".join(text.split(heading, 1)[1].split("\n### ", 1)[0].split())
-        assert f"readme_figures.py --only {name}" in section, name
+        assert re.search(rf"readme_figures\.py (--quick )?--only {name}\b", section), name
         assert re.search(r"(Made by|[Mm]easured) .*?on \d{4}-\d\d-\d\d", section, re.S), name
     assert "python benchmarks/readme_figures.py" in text.split("## Benchmarks", 1)[1]
