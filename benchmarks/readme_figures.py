@@ -16,7 +16,8 @@ there; this file only formats what they print or write):
 
 Each script's raw output is kept in ``--raw`` (``<name>.txt``, and ``<name>.json`` with the
 command, date and load); ``--reuse`` formats the kept output again without rerunning. Expect
-about 15 min for ``quality``, 10 for ``studies`` and 40 for ``footskate`` on 2 idle cores.
+about 6 min for ``quality``, 6 for ``studies`` (from an empty ``results/``) and 11 for
+``footskate`` (4 with --quick) on 2 cores at load 2-5 (measured 2026-12-22).
 """
 
 from __future__ import annotations
