@@ -10,7 +10,8 @@ there; this file only formats what they print or write):
   quality    "Feet on the literature's figures": ``benchmarks/quality_table.py --seeds 0-4``
              (60-s walks, cleanup off and all, every shared set present); --quick: seeds 0-1
   studies    "Parameter studies": ``snakemake -c2 studies``, then each study's ``summary.tsv``
-             (means over the seeds per grid point)
+             (means over the seeds per grid point). Snakemake reruns a point when its inputs
+             or parameters change, not mgpipe's code: move ``results/`` away to measure new code
   footskate  "Planted feet": ``benchmarks/footskate_table.py`` (seeds 0-4, cleanup off and all,
              the README's nine sets; ranges over the seeds); --quick: seeds 0-1
 
