@@ -24,7 +24,7 @@ from conftest import FIXTURES, REPO, WALK
 pytestmark = pytest.mark.slow  # runs Snakemake: the fast tier (-m 'not slow') leaves it out
 
 SNAKEFILE = REPO / "Snakefile"
-AFTER_SYNTHESIS = {"synthesize", "metrics", "render", "viewer", "all"}
+AFTER_SYNTHESIS = {"synthesize", "metrics", "render", "viewer", "overview", "all"}
 
 
 def _env() -> dict[str, str]:
@@ -497,13 +497,15 @@ def test_datasets_dir_makes_one_dataset_per_subfolder(tmp_path: Path, mirror: Pa
 
 def planned_options(workdir: Path, *args: str) -> dict[str, dict[str, str]]:
     """Stage → output → its options, from the shell commands a dry run plans (``-n -p``): the
-    text between the command and ``--`` without the paths (``-o``, ``--path=``, ``--threads=``)."""
+    text between the command and ``--`` without the paths (``-o``, ``--path=``, ``--follow=``: a
+    job's own ``follow.json``) and ``--threads=``."""
     proc = snakemake(workdir, "-n", "-p", *args)
     found: dict[str, dict[str, str]] = {}
     for line in proc.stdout.splitlines():
         m = re.search(r" -m mgpipe (\w[\w-]*) -o (\S+) (.*?) -- ", line)
         if m:
-            kept = [t for t in m[3].split() if not t.startswith(("--path=", "--threads="))]
+            skip = ("--path=", "--follow=", "--threads=")
+            kept = [t for t in m[3].split() if not t.startswith(skip)]
             stage = m[1] + (" --follow" if "--follow=" in m[3] else "")
             found.setdefault(stage, {})[m[2]] = " ".join(kept)
     return found

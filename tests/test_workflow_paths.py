@@ -189,7 +189,8 @@ def test_search_settings_rerun_only_the_following(followed: Path) -> None:
     jobs = planned(followed, *targets, "--config", "follow={horizon: 2}")
     assert jobs == {"follow": 1, "follow_metrics": 1}
     jobs = planned(followed, *targets, "--config", "paths={line: {shape: line, size: 5}}")
-    assert jobs == {"follow": 1, "follow_metrics": 1}
+    # the path itself reaches its job as a file (follow.json), rewritten when it changes
+    assert jobs == {"follow_file": 1, "follow": 1, "follow_metrics": 1}
 
 
 def test_path_study_shares_the_graph_and_summarises(followed: Path) -> None:
