@@ -39,6 +39,7 @@ SUBMITTED = {
     "rule_metrics": 1,
     "rule_render": 1,
     "rule_viewer": 1,
+    "rule_overview": 1,  # the report's playing page (issue 22)
 }
 
 
