@@ -63,7 +63,7 @@ def test_path_spec_drops_frames_and_takes_a_study_size() -> None:
 @pytest.mark.parametrize(
     "bad, message",
     [
-        ({"points": [[0, 0], [math.nan, 1]]}, "finite"),
+        ({"points": [[0, 0], [math.nan, 1]]}, "found nan"),  # bounded coordinates (issue 23 #6)
         ({"points": [[1, 1], [1, 1]]}, "non-zero length"),
         ({"points": [[0, 0], [0, 1]], "length": 3}, "length ≤"),
     ],
