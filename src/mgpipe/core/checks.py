@@ -56,3 +56,26 @@ def name_problem(name: object) -> str | None:
     if "\ud800" <= bad <= "\udfff":
         return "a byte that is not UTF-8"
     return f"the control character {bad!r}" if bad not in "\u2028\u2029" else f"{bad!r}"
+
+
+def parse_name_weights(
+    text: str | None, param: str, expected: str, names: tuple[str, ...] | None = None
+) -> dict[str, float]:
+    """``"a=2,b=0.5"`` → ``{"a": 2.0, "b": 0.5}`` (empty/None → {}): finite weights ≥ 0, names
+    from ``names`` when given; one ``InputError`` naming ``param`` otherwise."""
+    out: dict[str, float] = {}
+    for item in (text or "").split(","):
+        item = item.strip()
+        if not item:
+            continue
+        name, sep, value = item.partition("=")
+        try:
+            w = float(value)
+        except ValueError:
+            w = float("nan")
+        name = name.strip()
+        known = name and (names is None or name in names)
+        if not sep or not known or not np.isfinite(w) or w < 0:
+            raise InputError.of_param(param, expected, f"found {item!r}")
+        out[name] = w
+    return out

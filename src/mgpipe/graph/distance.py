@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.errors import InputError
+from ..core.checks import parse_name_weights
 from ..io.atomic import atomic_path, check_room, deferred_interrupt
 from .blocks import ordered_blocks, progress_bar, shard_label, shard_slice
 from .distances_file import DenseWriter, check_distances, header, open_dense, write_attrs
@@ -37,24 +37,9 @@ class DistanceResult:
 
 def parse_weights(weights: str | None) -> dict[str, float]:
     """``"lfemur=2,rfemur=2"`` → ``{"lfemur": 2.0, "rfemur": 2.0}`` (empty/None → {})."""
-    out: dict[str, float] = {}
-    if not weights:
-        return out
-    for item in weights.split(","):
-        item = item.strip()
-        if not item:
-            continue
-        name, sep, value = item.partition("=")
-        try:
-            w = float(value)
-        except ValueError:
-            w = float("nan")
-        if not sep or not name.strip() or not np.isfinite(w) or w < 0:
-            raise InputError.of_param(
-                "weights", "expected --weights as bone=w,… with finite w ≥ 0", f"found {item!r}"
-            )
-        out[name.strip()] = w
-    return out
+    return parse_name_weights(
+        weights, "weights", "expected --weights as bone=w,… with finite w ≥ 0"
+    )
 
 
 def dense_spans(plan: DistancePlan, rows: int | None, shard: tuple[int, int] | None):

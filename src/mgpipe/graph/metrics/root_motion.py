@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ...core.checks import parse_name_weights
 from ...core.errors import InputError
 from ...motion.rotations import root_facing
 
@@ -38,25 +39,12 @@ FEET = ("lfoot", "rfoot")  # toe bases: the bone ends of the feet (docs/design.m
 
 def parse_root_motion(text: str | None) -> dict[str, float]:
     """``"horizontal=4,turn=0"`` → ``{"horizontal": 4.0, "turn": 0.0}`` (empty/None → {})."""
-    out: dict[str, float] = {}
-    for item in (text or "").split(","):
-        item = item.strip()
-        if not item:
-            continue
-        name, sep, value = item.partition("=")
-        try:
-            w = float(value)
-        except ValueError:
-            w = float("nan")
-        if not sep or name.strip() not in GROUPS or not np.isfinite(w) or w < 0:
-            raise InputError.of_param(
-                "root_motion",
-                f"expected --root-motion as group=w,… with groups {', '.join(GROUPS)} and "
-                "finite w ≥ 0",
-                f"found {item!r}",
-            )
-        out[name.strip()] = w
-    return out
+    return parse_name_weights(
+        text,
+        "root_motion",
+        f"expected --root-motion as group=w,… with groups {', '.join(GROUPS)} and finite w ≥ 0",
+        names=tuple(GROUPS),
+    )
 
 
 def resolve(given: Mapping[str, float] | None, defaults: Mapping[str, float]) -> dict[str, float]:
