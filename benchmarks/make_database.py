@@ -1,6 +1,8 @@
 """Build a large motion database from real clips on ONE skeleton, for the scale benchmarks.
 
 Run: python benchmarks/make_database.py OUT_DIR [--frames 1000000] [--length 30] [--blend 10]
+     python benchmarks/make_database.py OUT_DIR --pool --mirror --frames 3900000
+         (CMU-sized: every clip of every shared set, pooled on walker.ASF, mirrored)
      python benchmarks/make_database.py OUT_DIR --export-amc 0.8,1.0087,1.1652
          (writes OUT_DIR/amc/*.amc for the clips at those speeds: the sources for
           ``mgpipe metrics`` on motion synthesized from this database)
@@ -12,7 +14,15 @@ Each clip is resampled at S playback speeds evenly spaced in 0.8…1.2× (S = th
 interpolated linearly and every joint's local rotation by slerp (``mgpipe.motion.rotations``),
 then written back as AMC channels (``pose_to_channels``) and converted like any clip
 (``store.write_clip``: FK once). Clips are taken speed by speed, clip by clip, and the last one is
-cut so the database has exactly ``--frames`` frames. Output: ``OUT_DIR/clips/*.h5`` and
+cut so the database has exactly ``--frames`` frames.
+
+``--pool`` takes every clip the shared sets have instead (walker_fwd3, walker_back_side, cmu16_walk
+and the 15 subjects of cmu_multi_subject: 178 clips, 160,140 frames), each CMU clip retargeted onto
+walker.ASF (``mgpipe.motion.retarget``: every subject fits it). ``--mirror`` appends each clip's
+left–right mirror in the segments (``write_segments(mirror=True)``, as ``segment.mirror`` does),
+so half of ``--frames`` is resampled and the mirrors make the rest. The CMU part of AMASS is about
+3.9 M frames at 120 Hz (1,983 motions): ``--pool --mirror --frames 3900000`` is a database of
+its size. Output: ``OUT_DIR/clips/*.h5`` and
 ``OUT_DIR/segments.h5`` (``write_segments`` at L, Nb). Deterministic: no randomness at all.
 """
 
@@ -35,15 +45,43 @@ from mgpipe.motion.kinematics import Rig, motion_to_pose, pose_to_channels
 from mgpipe.motion.rotations import slerp
 
 SOURCES = ("walker_fwd3", "walker_back_side")
+POOLED = (*SOURCES, "cmu16_walk", "cmu_multi_subject")
+TARGET = DATA / "walker_fwd3" / "walker.ASF"
 
 
-def source_clips() -> list[Path]:
+def source_clips(sets: tuple[str, ...] = SOURCES) -> list[Path]:
     out = []
-    for name in SOURCES:
+    for name in sets:
         folder = DATA / name
         if not folder.exists():
             sys.exit(f"needs {folder} (../shared/data)")
-        out += sorted(p for p in folder.iterdir() if p.suffix.lower() == ".amc")
+        out += sorted(p for p in folder.rglob("*") if p.suffix.lower() == ".amc")
+    return out
+
+
+def _asf_of(amc: Path) -> Path:
+    """The skeleton beside a clip (one .asf/.ASF per folder in the shared sets)."""
+    found = sorted(p for p in amc.parent.iterdir() if p.suffix.lower() == ".asf")
+    if len(found) != 1:
+        sys.exit(f"expected one .asf beside {amc}, found {len(found)}")
+    return found[0]
+
+
+def load_motions(amcs: list[Path], skel):
+    """Each clip as a Motion on ``skel``: parsed on its own skeleton, retargeted where that is
+    another one."""
+    from mgpipe.motion.retarget import plan_retarget, retarget_motion
+
+    skels, plans, out = {}, {}, []
+    for p in amcs:
+        asf = _asf_of(p)
+        if asf.resolve() == Path(skel.path).resolve():
+            out.append(parse_amc(p, skel))
+            continue
+        if asf not in skels:
+            skels[asf] = parse_asf(asf)
+            plans[asf] = plan_retarget(skels[asf], skel)
+        out.append(retarget_motion(skels[asf], parse_amc(p, skels[asf]), skel, plans[asf])[0])
     return out
 
 
@@ -90,21 +128,24 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--frames", type=int, default=1_000_000)
     ap.add_argument("--length", type=int, default=30)
     ap.add_argument("--blend", type=int, default=10)
+    ap.add_argument("--pool", action="store_true", help="every shared clip, on walker.ASF")
+    ap.add_argument("--mirror", action="store_true", help="append each clip's mirror")
     args = ap.parse_args(argv)
     if args.export_amc:
         export_amc(args.out, args.export_amc.split(","))
         return 0
     t0 = time.perf_counter()
-    amcs = source_clips()
-    skel = parse_asf(amcs[0].parent / "walker.ASF")
+    amcs = source_clips(POOLED if args.pool else SOURCES)
+    skel = parse_asf(TARGET)
     rig = Rig.from_skeleton(skel)
-    motions = [parse_amc(p, skel) for p in amcs]
+    motions = load_motions(amcs, skel)
     poses = [motion_to_pose(skel, m, rig) for m in motions]
     src_frames = sum(m.n_frames for m in motions)
-    speeds = speeds_for(args.frames, src_frames)
+    plain = args.frames // 2 if args.mirror else args.frames
+    speeds = speeds_for(plain, src_frames)
     clips_dir = args.out / "clips"
     clips_dir.mkdir(parents=True, exist_ok=True)
-    files, left = [], args.frames
+    files, left = [], plain
     for s in speeds:
         for amc, m, (rt, q) in zip(amcs, motions, poses):
             if left <= args.blend:
@@ -112,16 +153,19 @@ def main(argv: list[str]) -> int:
             rt2, q2 = resample(rt, q, float(s), left)
             ch = pose_to_channels(rig, m, rt2, q2)
             m2 = dataclasses.replace(m, channels=ch, frame_numbers=np.arange(1, len(ch) + 1))
-            name = f"{amc.stem}_x{s:.4f}"
+            name = f"{amc.parent.name}-{amc.stem}_x{s:.4f}" if args.pool else f"{amc.stem}_x{s:.4f}"
             out = clips_dir / f"{name}.h5"
             write_clip(out, skel, m2, fps=120.0, name=name, source_sha256=f"{name}:{ch.shape}")
             files.append(out)
             left -= len(ch)
-    seg = write_segments(args.out / "segments.h5", files, args.length, args.blend)
+    t1 = time.perf_counter()
+    print(f"{len(files)} clips written in {t1 - t0:.0f} s; segmenting", flush=True)
+    seg = write_segments(args.out / "segments.h5", files, args.length, args.blend, args.mirror)
     print(
         f"{len(files)} clips ({len(speeds)} speeds {speeds[0]:.2f}–{speeds[-1]:.2f}× of "
         f"{len(amcs)} sources, {src_frames} frames), {int(seg.clip_offset[-1])} frames, "
-        f"{seg.n} segments (L={args.length}, Nb={args.blend}) in {time.perf_counter() - t0:.0f} s"
+        f"{seg.n} segments (L={args.length}, Nb={args.blend}{', mirrored' if args.mirror else ''})"
+        f" in {time.perf_counter() - t0:.0f} s (segments {time.perf_counter() - t1:.0f} s)"
         f" → {args.out / 'segments.h5'}"
     )
     return 0

@@ -157,6 +157,7 @@ def test_all_builds_every_stage_output(built: Path) -> None:
         "graph.png",
         "trajectory.png",
         "transitions.png",
+        "turning.png",
     ]
     # fetched from the mirror, recorded, and the clip HDF5 carries the AMC's sha256
     manifest = (built / "resources/cmu/16/SHA256SUMS").read_text()

@@ -29,7 +29,8 @@ class Figure:
 
 
 #: In drawing order: is the threshold sensible, is the graph well connected, where does the
-#: motion go, are the seams smooth, which clips does it visit, do planted feet stay planted.
+#: motion go, are the seams smooth, which clips does it visit, do planted feet stay planted,
+#: which corners can the data take.
 REGISTRY: tuple[Figure, ...] = (
     Figure("distances", "mgpipe.viz.render.figures.distances:plot_distances", "plot_distances.rst"),
     Figure("graph", "mgpipe.viz.render.figures.graph:plot_graph", "plot_graph.rst"),
@@ -39,4 +40,5 @@ REGISTRY: tuple[Figure, ...] = (
     ),
     Figure("clips", "mgpipe.viz.render.figures.paths:plot_clips", "plot_clips.rst"),
     Figure("contacts", "mgpipe.viz.render.figures.contacts:plot_contacts", "plot_contacts.rst"),
+    Figure("turning", "mgpipe.viz.render.figures.turning:plot_turning", "plot_turning.rst"),
 )

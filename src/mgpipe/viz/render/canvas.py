@@ -26,6 +26,7 @@ FIGSIZE = {
     "transitions": (13.0, 8.5),
     "clips": (8.0, 7.0),
     "contacts": (13.0, 6.0),
+    "turning": (8.0, 5.0),
 }
 PNG_METADATA = {"Software": None}
 
