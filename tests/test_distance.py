@@ -420,6 +420,24 @@ def test_segments_fingerprint_covers_the_skeleton(tmp_path):
     assert write_segments(tmp_path / "sc.h5", [tmp_path / "a.h5"], 20, 5).fingerprint == fa
 
 
+def test_segments_frames_false_reads_back_only_the_nodes(tmp_path, capsys):
+    """``frames=False`` (what ``mgpipe segment`` asks) writes the same file and returns the same
+    nodes, without re-reading the frames it just wrote."""
+    a = make_clip(tmp_path / "a.h5", smooth_channels(95, 13), "a")
+    full = write_segments(tmp_path / "full.h5", [a], 30, 5)
+    nodes = write_segments(tmp_path / "nodes.h5", [a], 30, 5, frames=False)
+    assert nodes.n == full.n == 3 and nodes.fingerprint == full.fingerprint
+    assert nodes.seg_stop.tolist() == full.seg_stop.tolist()
+    assert nodes.local_rotations.shape == (0, full.local_rotations.shape[1], 4)
+    assert full.local_rotations.shape[0] == 95
+    back = read_segments(tmp_path / "nodes.h5")
+    for name in ("root_translation", "local_rotations", "positions"):
+        assert np.array_equal(getattr(back, name), getattr(full, name))
+    assert main(["segment", str(a), "-o", str(tmp_path / "cli.h5"), "-L", "30", "-b", "5"]) == 0
+    assert "3 segments from 1 clip (L=30, Nb=5)" in capsys.readouterr().out
+    assert np.array_equal(read_segments(tmp_path / "cli.h5").positions, full.positions)
+
+
 def test_empty_segments_are_reported(tmp_path, capsys):
     seg = segments_of(tmp_path, [smooth_channels(60, 16)], 20, 5)
     with h5py.File(seg.path, "r+") as h5:

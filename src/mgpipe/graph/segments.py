@@ -191,9 +191,13 @@ def write_segments(
     length: int,
     blend: int,
     mirror: bool = False,
+    frames: bool | Collection[str] = True,
 ) -> Segments:
     """Cut the clips into segments; ``mirror`` appends each clip's left–right mirror
-    (``<name>~mirror``, ``mgpipe.motion.mirror``) after all the clips."""
+    (``<name>~mirror``, ``mgpipe.motion.mirror``) after all the clips. The file is read back
+    (``read_segments``'s checks); ``frames=False`` skips its per-frame arrays for a caller that
+    wants only the nodes (``mgpipe segment`` prints a count: re-reading every frame it just wrote
+    was 12 % of that stage, issue 24)."""
     clips, cuts = build_segments(clip_paths, length, blend)
     mirrored = [False] * len(clips)
     if mirror:
@@ -232,7 +236,7 @@ def write_segments(
         _write_frames(h5, clips)
         write_amc_layout(h5, c0.motion)
         write_dataset(h5, "skeleton_asf", np.array(c0.skeleton.text, dtype=object))
-    return read_segments(path)
+    return read_segments(path, frames=frames)
 
 
 def _with_mirrors(
