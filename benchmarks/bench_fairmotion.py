@@ -1,8 +1,9 @@
 """mgpipe against fairmotion's motion graph on one clip (CMU 01_01), CPU and wall, in one run.
 
 Three builds from the same two files (``../shared/data/cmu_multi_subject/01``: 01.asf, 01_01.amc,
-2,751 frames), run in turn ``--repeat`` times (the fastest of each is kept, so a load that comes
-and goes hits all of them alike):
+2,751 frames). Each of ``--repeat`` rounds runs mgpipe's two builds, fairmotion's, then mgpipe's
+two again, so a load that comes and goes during fairmotion's minutes hits mgpipe's seconds too;
+the fastest of each is kept:
 
 (a) fairmotion 0.0.4 (``fairmotion.tasks.motion_graph``), a child process of its own venv
     (``--fairmotion-python``; it cannot share mgpipe's: its metadata pins torch 1.4.0), timed by
@@ -45,11 +46,11 @@ Same configuration, as far as the two methods correspond:
   does not exist (its repository later spells it ``child_joints``), so ``construct`` raises
   ``AttributeError`` on any skeleton; the child replaces that one method with the corrected one.
 
-The fairmotion venv (outside mgpipe's; see docs/design.md, "Against fairmotion"):
+The fairmotion venv, beside mgpipe's and never inside it (README, "Against fairmotion"):
     python3 -m venv .venv-fm && .venv-fm/bin/pip install --no-deps fairmotion==0.0.4
     .venv-fm/bin/pip install torch==2.13.0 networkx tqdm scipy numpy matplotlib
 
-Run: python benchmarks/bench_fairmotion.py --fairmotion-python .venv-fm/bin/python [--repeat 2]
+Run: python benchmarks/bench_fairmotion.py [--fairmotion-python .venv-fm/bin/python] [--repeat 2]
 (about 3 min of CPU per fairmotion run; skips, saying why, without that python or ../shared)
 """
 
@@ -66,6 +67,7 @@ from pathlib import Path
 
 from common import DATA  # benchmarks/ is on sys.path when run
 
+REPO = Path(__file__).resolve().parents[1]
 CLIP = DATA / "cmu_multi_subject" / "01"
 ASF, AMC = CLIP / "01.asf", CLIP / "01_01.amc"
 FPS, LENGTH, BLEND = 120, 30, 10
@@ -219,8 +221,12 @@ def _sum(*pairs: tuple[float, float]) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--fairmotion-python", default=None, help="python of a venv with fairmotion")
-    ap.add_argument("--repeat", type=int, default=1, help="rounds of (a), (b), (c) in turn")
+    ap.add_argument(
+        "--fairmotion-python",
+        default=str(REPO / ".venv-fm" / "bin" / "python"),
+        help="python of a venv with fairmotion (default: the repository's .venv-fm)",
+    )
+    ap.add_argument("--repeat", type=int, default=1, help="rounds of mgpipe, fairmotion, mgpipe")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -229,10 +235,10 @@ def main() -> None:
         print(f"skipped: {AMC} is absent (../shared/data not beside the repository)")
         return
     fm_py = args.fairmotion_python
-    if fm_py is None or not Path(fm_py).exists():
+    if not Path(fm_py).exists():
         print(
-            f"skipped: no fairmotion python ({fm_py or 'give --fairmotion-python PATH'}); "
-            "see this script's docstring for its venv"
+            f"skipped: no fairmotion python at {fm_py} (--fairmotion-python PATH; "
+            "this script's docstring makes its venv)"
         )
         return
     check = subprocess.run([fm_py, "-c", "import fairmotion, torch"], capture_output=True)
@@ -241,15 +247,21 @@ def main() -> None:
         return
     fm, inproc, cli = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
-        warm = Path(tmp) / "warm"
-        warm.mkdir()
-        mgpipe_in_process(warm)  # imports, untimed
-        for r in range(args.repeat):
-            fm.append(run_fairmotion(fm_py))
-            for runs, fn in ((inproc, mgpipe_in_process), (cli, mgpipe_cli)):
-                d = Path(tmp) / f"{fn.__name__}{r}"
+        runs = 0
+
+        def mgpipe_round() -> None:  # both mgpipe builds, into fresh folders
+            nonlocal runs
+            for out, fn in ((inproc, mgpipe_in_process), (cli, mgpipe_cli)):
+                runs += 1
+                d = Path(tmp) / f"run{runs}"
                 d.mkdir()
-                runs.append(fn(d))
+                out.append(fn(d))
+
+        mgpipe_in_process(Path(tmp))  # imports, untimed
+        for _ in range(args.repeat):  # mgpipe on both sides of each fairmotion run
+            mgpipe_round()
+            fm.append(run_fairmotion(fm_py))
+            mgpipe_round()
     report(fm, inproc, cli, args.repeat)
 
 
@@ -265,7 +277,8 @@ def report(fm: list[dict], inproc: list[dict], cli: list[dict], repeat: int) -> 
     trio = _sum(cl["segment"], cl["distances"], cl["graph"])
     four = _sum(trio, cl["convert"])
     print(
-        f"CMU 01_01: {f['frames']} frames, L={LENGTH} Nb={BLEND} at {FPS} fps; best of {repeat}; "
+        f"CMU 01_01: {f['frames']} frames, L={LENGTH} Nb={BLEND} at {FPS} fps; best of {repeat} "
+        f"(fairmotion), {2 * repeat} (mgpipe); "
         f"load average {os.getloadavg()[0]:.1f}"
     )
     print(
