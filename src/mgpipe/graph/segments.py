@@ -3,6 +3,7 @@ files."""
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import os
@@ -16,7 +17,14 @@ from ..core.clip import Clip
 from ..core.errors import InputError
 from ..core.skeleton import Motion, Skeleton
 from ..io.asf import parse_asf_text
-from ..io.h5 import FORMAT_VERSION, open_h5, string_array, write_dataset, write_h5
+from ..io.h5 import (
+    FORMAT_VERSION,
+    frames_dataset,
+    open_h5,
+    string_array,
+    write_dataset,
+    write_h5,
+)
 from ..io.h5layout import (
     BOOL,
     FLOAT,
@@ -122,12 +130,19 @@ def fingerprint(clip_sha: list[str], length: int, blend: int, skeleton_sha: str 
     return digest.hexdigest()[:16]
 
 
-def build_segments(
-    clip_paths: list[str | os.PathLike],
-    length: int,
-    blend: int,
-) -> tuple[list[Clip], list[list[tuple[int, int]]]]:
-    """Read clips, check they share a skeleton, cut them; clips shorter than Nb+1 are skipped."""
+@dataclass(frozen=True)
+class _Head:
+    """A clip as the nodes and the file's header need it, without its frames."""
+
+    path: str
+    name: str
+    n_frames: int
+    source_sha256: str
+    subject: str
+    identity: str  # ``clip_identity``: what its frames depend on
+
+
+def _check_cut_params(clip_paths: list[str | os.PathLike], length: int, blend: int) -> None:
     if not clip_paths:
         raise InputError.of_param(
             "clip_paths", "expected at least one clip HDF5 file", "found none"
@@ -140,9 +155,21 @@ def build_segments(
         raise InputError.of_param(
             "blend", "expected --blend (Nb) ≤ --length (L)", f"found Nb={blend} > L={length}"
         )
-    clips: list[Clip] = []
+
+
+def scan_clips(
+    clip_paths: list[str | os.PathLike], length: int, blend: int, rotations: bool = False
+) -> tuple[Clip, list[_Head], list[list[tuple[int, int]]], list[np.ndarray]]:
+    """Read and check every clip once (one skeleton; clips shorter than Nb+1 are skipped with a
+    warning) and cut it, keeping only its header: (the first kept clip whole, for the file's
+    layout; the kept clips' headers; their cuts; their local rotations when ``rotations``,
+    which the mirror's posture offsets average over)."""
+    _check_cut_params(clip_paths, length, blend)
+    heads: list[_Head] = []
     cuts: list[list[tuple[int, int]]] = []
+    rots: list[np.ndarray] = []
     first: Clip | None = None
+    kept: Clip | None = None
     skipped: list[str] = []
     for clip_path in clip_paths:
         clip = read_clip(clip_path)
@@ -162,9 +189,21 @@ def build_segments(
                 f"segment (L={length}, Nb={blend})"
             )
             continue
-        clips.append(clip)
+        heads.append(
+            _Head(
+                str(clip.path),
+                clip.name,
+                clip.n_frames,
+                clip.source_sha256,
+                clip.subject,
+                clip_identity(clip),
+            )
+        )
         cuts.append(cut(clip.n_frames, length))
-    if not clips:  # the error alone: no warning line before it
+        kept = kept or clip
+        if rotations:
+            rots.append(clip.local_rotations)
+    if not heads:  # the error alone: no warning line before it
         raise InputError(
             clip_paths[0],
             None,
@@ -173,7 +212,8 @@ def build_segments(
         )
     for line in skipped:
         print(line, file=sys.stderr)
-    return clips, cuts
+    assert kept is not None
+    return kept, heads, cuts, rots
 
 
 def clip_identity(clip: Clip, mirrored: bool = False) -> str:
@@ -191,21 +231,36 @@ def write_segments(
     length: int,
     blend: int,
     mirror: bool = False,
+    read_back: bool = True,
 ) -> Segments:
     """Cut the clips into segments; ``mirror`` appends each clip's left–right mirror
-    (``<name>~mirror``, ``mgpipe.motion.mirror``) after all the clips."""
-    clips, cuts = build_segments(clip_paths, length, blend)
-    mirrored = [False] * len(clips)
+    (``<name>~mirror``, ``mgpipe.motion.mirror``) after all the clips.
+
+    Clips are read twice, once to cut and once to copy their frames into the file, so the stage
+    holds one clip at a time beside the file it builds (at 200k mirrored frames 1.2 GiB peak
+    held every clip; benchmarks/bench_scale.py). Returns the file read back (``read_back``
+    False: without its frames, what the CLI needs to report)."""
+    c0, heads, cuts, rots = scan_clips(clip_paths, length, blend, rotations=mirror)
+    rig = Rig.from_skeleton(c0.skeleton)
+    mirrored = [False] * len(heads)
+    plan = offsets = None
     if mirror:
-        clips, cuts, mirrored = _with_mirrors(clips, cuts)
+        try:
+            plan = mirror_plan(rig)
+        except InputError as err:
+            raise InputError(c0.path, None, err.expected, err.found) from None
+        offsets = posture_offsets(plan, rig, np.concatenate(rots))
+        del rots
+        heads = heads + [
+            dataclasses.replace(h, name=h.name + MIRROR_SUFFIX, identity=h.identity + MIRROR_SUFFIX)
+            for h in heads
+        ]
+        cuts, mirrored = cuts + cuts, mirrored + [True] * len(mirrored)
     seg_clip = np.concatenate([np.full(len(c), k) for k, c in enumerate(cuts)]).astype(np.int64)
     seg_start = np.array([attrs for c in cuts for attrs, _ in c], dtype=np.int64)
     seg_stop = np.array([b for c in cuts for _, b in c], dtype=np.int64)
-    offset = np.concatenate([[0], np.cumsum([c.n_frames for c in clips])]).astype(np.int64)
-    shas = [c.source_sha256 for c in clips]
-    c0 = clips[0]
-    ids = [clip_identity(c, m) for c, m in zip(clips, mirrored)]
-    fp = fingerprint(ids, length, blend, c0.skeleton_sha256)
+    offset = np.concatenate([[0], np.cumsum([h.n_frames for h in heads])]).astype(np.int64)
+    fp = fingerprint([h.identity for h in heads], length, blend, c0.skeleton_sha256)
     with write_h5(path) as h5:
         attrs = h5.attrs
         attrs["format"] = SEGMENTS_FORMAT
@@ -218,52 +273,52 @@ def write_segments(
         attrs["meters_per_unit"] = c0.skeleton.meters_per_unit
         attrs["angle_unit"] = c0.motion.angle_unit
         attrs["mirror"] = bool(mirror)
-        write_dataset(h5, "clip_names", string_array([c.name for c in clips]))
-        write_dataset(h5, "clip_files", string_array([str(c.path) for c in clips]))
-        write_dataset(h5, "clip_sha256", string_array(shas))
-        write_dataset(h5, "clip_subjects", string_array([c.subject for c in clips]))
+        write_dataset(h5, "clip_names", string_array([h.name for h in heads]))
+        write_dataset(h5, "clip_files", string_array([h.path for h in heads]))
+        write_dataset(h5, "clip_sha256", string_array([h.source_sha256 for h in heads]))
+        write_dataset(h5, "clip_subjects", string_array([h.subject for h in heads]))
         write_dataset(h5, "clip_mirrored", np.array(mirrored, dtype=bool))
         write_dataset(h5, "clip_offset", offset)
         write_dataset(h5, "segment_clip", seg_clip)
         write_dataset(h5, "segment_start", seg_start)
         write_dataset(h5, "segment_stop", seg_stop)
         write_dataset(h5, "joint_names", string_array(c0.joint_names))
-        write_dataset(h5, "parents", Rig.from_skeleton(c0.skeleton).parents)
-        _write_frames(h5, clips)
+        write_dataset(h5, "parents", rig.parents)
+        _write_frames(h5, c0, heads, offset, rig, (plan, offsets) if mirror else None)
         write_amc_layout(h5, c0.motion)
         write_dataset(h5, "skeleton_asf", np.array(c0.skeleton.text, dtype=object))
-    return read_segments(path)
+    return read_segments(path, frames=read_back)
 
 
-def _with_mirrors(
-    clips: list[Clip], cuts: list[list[tuple[int, int]]]
-) -> tuple[list[Clip], list[list[tuple[int, int]]], list[bool]]:
-    """The clips, then each one's mirror cut the same way, mirrored about the actor's mean posture
-    over all the clips (``mirror.posture_offsets``); which of them are mirrors."""
-    rig = Rig.from_skeleton(clips[0].skeleton)
-    try:
-        plan = mirror_plan(rig)
-    except InputError as err:
-        raise InputError(clips[0].path, None, err.expected, err.found) from None
-    offsets = posture_offsets(plan, rig, np.concatenate([c.local_rotations for c in clips]))
-    mirrors = [mirror_clip(c, plan, rig, offsets) for c in clips]
-    return clips + mirrors, cuts + cuts, [False] * len(clips) + [True] * len(clips)
-
-
-def _write_frames(h5, clips: list[Clip]) -> None:
-    """Every frame of the clips, concatenated, and their foot contact labels."""
-    c0 = clips[0]
-    write_dataset(h5, "root_translation", np.concatenate([c.root_translation for c in clips]), True)
-    write_dataset(h5, "local_rotations", np.concatenate([c.local_rotations for c in clips]), True)
-    write_dataset(h5, "positions", np.concatenate([c.positions for c in clips]), True)
-    # contact labels, computed per clip (never across a clip boundary): mgpipe.motion.contacts
-    rig = Rig.from_skeleton(c0.skeleton)
+def _write_frames(h5, c0: Clip, heads: list[_Head], offset: np.ndarray, rig: Rig, mirror) -> None:
+    """Every frame of the clips at its row, and their foot contact labels, one clip at a time
+    (its mirror, when ``mirror`` = (plan, offsets), at its row among the mirrors); labels are
+    computed per clip (never across a clip boundary): mgpipe.motion.contacts."""
+    t, j = int(offset[-1]), rig.n_joints
+    out = {
+        "root_translation": frames_dataset(h5, "root_translation", (t, 3), np.float64),
+        "local_rotations": frames_dataset(h5, "local_rotations", (t, j, 4), np.float64),
+        "positions": frames_dataset(h5, "positions", (t, j, 3), np.float64),
+        "contacts": frames_dataset(h5, "contacts", (t, 2, 2), np.uint8),
+    }
     mpu = c0.skeleton.meters_per_unit
-    labels = [
-        clip_contacts(c.positions, c.joint_names, rig.parents, c.fps, mpu, feet=rig.feet)
-        for c in clips
-    ]
-    write_dataset(h5, "contacts", np.concatenate(labels).astype(np.uint8), True)
+    plain = len(heads) // 2 if mirror else len(heads)
+
+    def put(k: int, clip: Clip) -> None:
+        a, b = int(offset[k]), int(offset[k + 1])
+        out["root_translation"][a:b] = clip.root_translation
+        out["local_rotations"][a:b] = clip.local_rotations
+        out["positions"][a:b] = clip.positions
+        labels = clip_contacts(
+            clip.positions, clip.joint_names, rig.parents, clip.fps, mpu, feet=rig.feet
+        )
+        out["contacts"][a:b] = labels.astype(np.uint8)
+
+    for k in range(plain):
+        clip = c0 if k == 0 else read_clip(heads[k].path)
+        put(k, clip)
+        if mirror:
+            put(plain + k, mirror_clip(clip, mirror[0], rig, mirror[1]))
     h5.attrs["contact_rule"] = DEFAULT_RULE.describe()
 
 

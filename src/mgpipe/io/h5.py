@@ -60,12 +60,26 @@ def write_dataset(
         data = np.array(enc, dtype=f"S{max([1] + [len(b) for b in enc])}").reshape(data.shape)
     if data.ndim == 0:
         data = data.reshape(1)
+    return h5.create_dataset(name, data=data, **_layout(data.shape, by_frames, chunks))
+
+
+def frames_dataset(
+    h5: h5py.Group, name: str, shape: tuple[int, ...], dtype: np.dtype | type
+) -> h5py.Dataset:
+    """An empty per-frame dataset laid out as ``write_dataset(…, by_frames=True)`` lays out one
+    of this shape, filled in slices by a stage that streams its frames (the segment stage never
+    holds every clip at once)."""
+    return h5.create_dataset(name, shape=shape, dtype=dtype, **_layout(shape, True, None))
+
+
+def _layout(shape: tuple[int, ...], by_frames: bool, chunks: tuple[int, ...] | None) -> dict:
     kw: dict = {"track_times": False, "fletcher32": True}
     if chunks is None:
-        top = min(data.shape[0], FRAME_CHUNK) if by_frames else data.shape[0]
-        chunks = (max(top, 1),) + tuple(max(k, 1) for k in data.shape[1:])
-    maxshape = tuple(None if k == 0 else k for k in data.shape)
-    return h5.create_dataset(name, data=data, chunks=chunks, maxshape=maxshape, **kw)
+        top = min(shape[0], FRAME_CHUNK) if by_frames else shape[0]
+        chunks = (max(top, 1),) + tuple(max(k, 1) for k in shape[1:])
+    kw["chunks"] = chunks
+    kw["maxshape"] = tuple(None if k == 0 else k for k in shape)
+    return kw
 
 
 _MEMORY_FILES = itertools.count()

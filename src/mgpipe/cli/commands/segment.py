@@ -36,7 +36,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    seg = write_segments(args.output, args.clips, args.length, args.blend, mirror=args.mirror)
+    seg = write_segments(
+        args.output, args.clips, args.length, args.blend, mirror=args.mirror, read_back=False
+    )
     mirrored = int(seg.clip_mirrored.sum())
     print(
         f"{plural(seg.n, 'segment')} from {plural(len(seg.clip_names), 'clip')}"
