@@ -421,11 +421,11 @@ def test_segments_fingerprint_covers_the_skeleton(tmp_path):
 
 
 def test_segments_frames_false_reads_back_only_the_nodes(tmp_path, capsys):
-    """``frames=False`` (what ``mgpipe segment`` asks) writes the same file and returns the same
+    """``read_back=False`` (what ``mgpipe segment`` asks) writes the same file and returns the same
     nodes, without re-reading the frames it just wrote."""
     a = make_clip(tmp_path / "a.h5", smooth_channels(95, 13), "a")
     full = write_segments(tmp_path / "full.h5", [a], 30, 5)
-    nodes = write_segments(tmp_path / "nodes.h5", [a], 30, 5, frames=False)
+    nodes = write_segments(tmp_path / "nodes.h5", [a], 30, 5, read_back=False)
     assert nodes.n == full.n == 3 and nodes.fingerprint == full.fingerprint
     assert nodes.seg_stop.tolist() == full.seg_stop.tolist()
     assert nodes.local_rotations.shape == (0, full.local_rotations.shape[1], 4)

@@ -37,7 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     seg = write_segments(
-        args.output, args.clips, args.length, args.blend, mirror=args.mirror, frames=False
+        args.output, args.clips, args.length, args.blend, mirror=args.mirror, read_back=False
     )
     mirrored = int(seg.clip_mirrored.sum())
     print(
