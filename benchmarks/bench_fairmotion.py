@@ -51,7 +51,8 @@ The fairmotion venv, beside mgpipe's and never inside it (README, "Against fairm
     .venv-fm/bin/pip install torch==2.13.0 networkx tqdm scipy numpy matplotlib
 
 Run: python benchmarks/bench_fairmotion.py [--fairmotion-python .venv-fm/bin/python] [--repeat 2]
-(about 3 min of CPU per fairmotion run; skips, saying why, without that python or ../shared)
+(fairmotion takes about 10 min of CPU per run, 40 min of wall at load 11 on 2 cores; skips,
+saying why, without that python or ../shared)
 """
 
 from __future__ import annotations
