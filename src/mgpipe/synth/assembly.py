@@ -122,7 +122,7 @@ def transition_method(transition: str, hard_cut: bool, nb: int) -> tuple[Transit
     return TRANSITIONS[transition], blend_weights(nb)
 
 
-class _Buffer:
+class FrameBuffer:
     """Output frames ``[base, base + filled)`` not handed out yet: each run is written at its
     output frame, its first Nb frames mixed with the frames already there (the seam)."""
 
@@ -171,10 +171,11 @@ class _Buffer:
         c_root: np.ndarray,
         mix: Transition,
         w: np.ndarray,
-    ) -> None:
+    ) -> GroundTransform:
         """Source frames (``src_t`` (n,3), ``src_q`` (n,J,4)) at output frame ``o``: the first run
         under ``place``; a later one aligned to the motion at its first frame and mixed in over
-        the Nb frames it overlaps (``place`` None)."""
+        the Nb frames it overlaps (``place`` None). Returns the placement used (live steering
+        puts a run's later segments under it as they are committed, ``synth.live``)."""
         n, nb = src_t.shape[0], self.nb
         self.reserve(o + n - self.base)
         i = o - self.base  # run start in the buffer
@@ -196,6 +197,7 @@ class _Buffer:
             )
         self.b[i : i + nb] = seam
         self.filled = max(self.filled, i + n)
+        return place
 
 
 def assemble_chunks(
@@ -225,7 +227,7 @@ def assemble_chunks(
     nb = segments.blend
     mix, w = transition_method(transition, hard_cut, nb)
     rt, lq = segments.root_translation, segments.local_rotations
-    buf = _Buffer(chunk, nb, lq.shape[1], n_frames, rig.rot_dofs)
+    buf = FrameBuffer(chunk, nb, lq.shape[1], n_frames, rig.rot_dofs)
     for r, (a, b, o) in enumerate(runs(_seen(batches, on_steps), segments)):
         if o >= n_frames:
             break  # the walk's tail beyond N (its last Nb frames are never final)

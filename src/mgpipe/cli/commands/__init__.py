@@ -21,5 +21,6 @@ MODULES = {
     "render": "render",
     "viewer": "viewer",
     "overview": "viewer",
+    "serve": "serve",
     "info": "info",
 }
