@@ -28,7 +28,7 @@ from .walk import MAX_FRAMES
 from .walkgraph import WalkGraph
 from .writer import write_outputs
 
-LEAD_S = 0.6  # cleaned frames kept ready beyond what the client has played
+LEAD_S = 0.5  # cleaned frames kept ready beyond what the client has played
 MAX_AHEAD_S = 4.0  # never commit further than this beyond it (the cleanup may hold frames)
 
 
@@ -186,6 +186,7 @@ class LiveSession:
         fps = segments.fps
         self.lead = int(round(LEAD_S * fps))
         self.ahead = int(round(MAX_AHEAD_S * fps))
+        self.hold = 0 if self.motion.stream is None else self.motion.stream.reach
 
     def steer_to(self, cmd: Command) -> None:
         """The command the next tick plans for (checked now: a bad one is refused here)."""
@@ -200,11 +201,13 @@ class LiveSession:
         self.stats.replan_s.append(t1 - t0)
         if self.motion.final < self.played:
             self.stats.stalls += 1
-        while (
-            self.motion.final < self.played + self.lead
-            and self.steer.final_frames < self.played + self.ahead
-        ):
+        # commit what the cleanup will need to hand out ``lead`` frames (it holds ``hold``
+        # frames back), then clean them in one push: one solve per tick, not one per step
+        target, cap = self.played + self.lead, self.played + self.ahead
+        while self.motion.final < target and self.steer.final_frames < cap:
             self.motion.add(self.steer.commit())
+            while self.steer.final_frames < min(target + self.hold, cap):
+                self.motion.add(self.steer.commit())
             self._views(self.motion.flush(self.steer.final_frames))
         self.stats.tick_s.append(time.perf_counter() - t0)
         self.stats.lead_frames.append(self.motion.final - self.played)
