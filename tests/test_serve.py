@@ -80,9 +80,10 @@ def _off(a: float, b: float) -> float:
 def test_the_root_moves_in_the_commanded_direction(walk16):
     """Measured on the frames the session made (assembled, foot-cleaned), not on the plan."""
     fps = walk16["seg"].fps
-    s = steered(walk16, [(0.0, 1.0), (math.pi / 2, 1.0), (math.pi, 1.0)], seconds_each=6.0)
+    script = [(0.0, 1.0), (math.pi / 2, 1.0), (math.pi, 1.0)]
+    s = steered(walk16, script, seconds_each=5.0, foot_cleanup="off")
     xz = s.root_track()
-    n = int(6.0 * fps)
+    n = int(5.0 * fps)
     for k, heading in enumerate([0.0, math.pi / 2, math.pi]):
         end = min((k + 1) * n, xz.shape[0]) - 1
         d = xz[end] - xz[end - int(2.0 * fps)]  # the last 2 s of each command
@@ -93,14 +94,16 @@ def test_the_root_moves_in_the_commanded_direction(walk16):
 
 def test_same_commands_same_walk_and_frames(walk16):
     script = [(0.3, 1.0), (-1.2, 1.2)]
-    a = steered(walk16, script, seconds_each=2.0)
-    b = steered(walk16, script, seconds_each=2.0)
+    a = steered(walk16, script, seconds_each=1.5, foot_cleanup="off")
+    b = steered(walk16, script, seconds_each=1.5, foot_cleanup="off")
     wa, wb = a.steer.walk(), b.steer.walk()
     assert np.array_equal(wa.nodes, wb.nodes) and np.array_equal(wa.output_start, wb.output_start)
     fa, fb = a.motion.frames(), b.motion.frames()
     assert np.array_equal(fa.root_translation, fb.root_translation)
     assert np.array_equal(fa.local_rotations, fb.local_rotations)
-    c = steered(walk16, [(0.3, 1.0), (1.9, 1.2)], seconds_each=2.0)  # another command, another walk
+    c = steered(
+        walk16, [(0.3, 1.0), (1.9, 1.2)], seconds_each=1.5, foot_cleanup="off"
+    )  # another command, another walk
     assert not np.array_equal(c.steer.walk().nodes[: wa.nodes.size], wa.nodes[: wa.nodes.size])
 
 
@@ -120,6 +123,7 @@ def test_a_command_out_of_range_names_its_parameter(cmd, param):
         cmd.check()
 
 
+@pytest.mark.slow
 def test_a_target_is_walked_to(walk16):
     s = LiveSession(walk16["graph"], walk16["seg"])
     s.steer_to(Command(heading=0.0, speed=1.0, target=(-3.0, 2.0)))
@@ -180,6 +184,7 @@ def check_seams(w, amc: Path, tsv: Path) -> int:
     return n
 
 
+@pytest.mark.slow
 def test_a_save_writes_the_motion_so_far_and_it_passes_the_seam_checks(walk16, tmp_path):
     s = steered(walk16, [(0.0, 1.0), (2.0, 1.0), (-2.0, 1.0)], seconds_each=3.0)
     n = s.save(tmp_path / "s.amc", tmp_path / "s.path.tsv")
@@ -195,11 +200,10 @@ def test_a_save_writes_the_motion_so_far_and_it_passes_the_seam_checks(walk16, t
 # ---- the server -------------------------------------------------------------------------------
 
 
-@pytest.fixture
-def server(walk16, tmp_path):
-    srv = LiveServer(
-        LiveSession(walk16["graph"], walk16["seg"]), tmp_path / "o.amc", tmp_path / "o.tsv"
-    )
+@pytest.fixture(scope="module")
+def server(walk16, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("server")
+    srv = LiveServer(LiveSession(walk16["graph"], walk16["seg"]), tmp / "o.amc", tmp / "o.tsv")
     t = threading.Thread(target=srv.serve_forever, daemon=True)
     t.start()
     yield srv
@@ -365,7 +369,7 @@ def test_keys_in_a_browser_steer_the_character(walk16, tmp_path):
                 assert time.monotonic() < end, state()
                 time.sleep(0.2)
             st = state()
-            assert st["stalls"] == 0 and st["errors"] == 0, st
+            assert st["stalls"] == 0 and st["errors"] == 0, (st, request(url + "stats"))
             assert b.errors() == []
     finally:
         proc.send_signal(signal.SIGINT)

@@ -28,8 +28,11 @@ from .walk import MAX_FRAMES
 from .walkgraph import WalkGraph
 from .writer import write_outputs
 
-LEAD_S = 0.5  # cleaned frames kept ready beyond what the client has played
-MAX_AHEAD_S = 4.0  # never commit further than this beyond it (the cleanup may hold frames)
+LEAD_S = 0.75  # cleaned frames kept ready beyond what the client has played (at least)
+LEAD_TICKS = 3.0  # … and at least this many times the slowest of the last ``LEAD_WINDOW`` ticks
+LEAD_WINDOW = 50  # ticks (5 s): a loaded machine gets a longer lead, never a stall
+MAX_BURST_S = 1.0  # motion one tick commits at most (a longer lead is reached over ticks)
+MAX_AHEAD_S = 6.0  # never commit further than this beyond it (the cleanup may hold frames)
 
 
 class LiveMotion:
@@ -158,7 +161,8 @@ class LiveSession:
     """One steered motion: the planner, its frames and the pace they are made at.
 
     ``tick(played)``: replan toward the current command from the last committed step, then
-    commit until the cleaned frames lead ``played`` (the client's frame) by ``LEAD_S``.
+    commit until the cleaned frames lead ``played`` (the client's frame) by ``LEAD_S``, or by
+    ``LEAD_TICKS`` times the slowest recent tick when the machine is slower than that.
     ``view(since)``: joint positions of the cleaned frames for the page, every ``step``-th.
     """
 
@@ -187,6 +191,7 @@ class LiveSession:
         self.lead = int(round(LEAD_S * fps))
         self.ahead = int(round(MAX_AHEAD_S * fps))
         self.hold = 0 if self.motion.stream is None else self.motion.stream.reach
+        self.burst = int(round(MAX_BURST_S * fps))
 
     def steer_to(self, cmd: Command) -> None:
         """The command the next tick plans for (checked now: a bad one is refused here)."""
@@ -204,12 +209,16 @@ class LiveSession:
         # commit what the cleanup will need to hand out ``lead`` frames (it holds ``hold``
         # frames back), then clean them in one push: one solve per tick, not one per step
         target, cap = self.played + self.lead, self.played + self.ahead
+        cap = min(cap, self.steer.final_frames + self.burst)  # a tick's work stays bounded
         while self.motion.final < target and self.steer.final_frames < cap:
             self.motion.add(self.steer.commit())
             while self.steer.final_frames < min(target + self.hold, cap):
                 self.motion.add(self.steer.commit())
             self._views(self.motion.flush(self.steer.final_frames))
         self.stats.tick_s.append(time.perf_counter() - t0)
+        slowest = max(self.stats.tick_s[-LEAD_WINDOW:])
+        lead = max(LEAD_S, LEAD_TICKS * slowest)
+        self.lead = min(int(round(lead * self.seg.fps)), self.ahead - self.hold)
         self.stats.lead_frames.append(self.motion.final - self.played)
 
     def _views(self, chunks: list[Frames]) -> None:

@@ -87,7 +87,9 @@ def _serve(args: argparse.Namespace) -> int:
         graph, seg, start=args.start, foot_cleanup=args.foot_cleanup, transition=args.transition
     )
     server = LiveServer(session, args.out, _tsv(args), host=args.host, port=args.port)
-    # SIGTERM stops as Ctrl-C does (a service manager's stop)
+    # Ctrl-C stops it even when started with SIGINT ignored (a shell's background job), and
+    # SIGTERM stops it the same way (a service manager's stop)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     print(f"mgpipe serve: steer at {server.url} (Ctrl-C stops)", flush=True)
     try:

@@ -178,12 +178,12 @@
         for (const v of d.positions) P.push(v * S);
         live.have += d.n;
         live.lead = d.lead_s;
-        setTimeout(poll, d.n === 240 ? 0 : 100);
+        setTimeout(poll, d.n === 240 ? 0 : 50);
       }, (e) => { fail(String(e.message)); setTimeout(poll, 500); });
   }
   let t0 = 0, k0 = 0;
   function tick(now) {
-    if (!live.started && live.have >= C.lead_s * C.fps_view / 2) {
+    if (!live.started && live.have >= C.lead_s * C.fps_view) {
       live.started = true; t0 = now; k0 = 0;
     }
     if (live.started) {

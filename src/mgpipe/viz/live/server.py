@@ -72,7 +72,9 @@ class LiveServer:
         self.httpd = ThreadingHTTPServer((check_host(host), port), _Handler)
         self.httpd.daemon_threads = True
         self.httpd.app = self  # type: ignore[attr-defined]
-        self.played_view = 0
+        self.played_view = 0  # the client's last report (view frames) …
+        self.played_at = time.monotonic()  # … and when it came
+        self.pending: Command | None = None  # the newest command, for the next tick
         with self.lock:
             session.tick(0)
         self.ticker = threading.Thread(target=self._tick_loop, name="mgpipe-steer", daemon=True)
@@ -98,23 +100,34 @@ class LiveServer:
         while not self.stop.wait(max(0.0, nxt - time.monotonic())):
             with self.lock:
                 s = self.session
-                played = min(self.played_view * s.view_step, s.motion.final)
-                s.tick(played)
+                cmd, self.pending = self.pending, None
+                if cmd is not None:
+                    s.steer_to(cmd)
+                s.tick(self.played_now())
             nxt = max(nxt + TICK_S, time.monotonic() - TICK_S)
+
+    def played_now(self) -> int:
+        """The output frame the client is at by now: its last report, moved on at real time
+        since (the ticks keep pace without waiting for the next poll), never past what it has."""
+        s = self.session
+        ahead = (time.monotonic() - self.played_at) * s.seg.fps
+        return int(min(self.played_view * s.view_step + ahead, s.motion.final))
 
     # ---- the routes ---------------------------------------------------------------------
 
     def frames(self, query: dict[str, str]) -> dict:
         since = _int_param(query, "since")
         played = _int_param(query, "played", since)
-        with self.lock:
-            pos = self.session.positions
-            have = len(pos)
-            self.played_view = max(self.played_view, min(played, have))
-            k = min(max(since, 0), have)
-            part = pos[k : min(have, k + MAX_VIEW_FRAMES)]
-            cmd = self.session.steer.cmd
-            lead = self.session.stats.lead_frames[-1] / self.session.seg.fps
+        # no lock: the tick thread only appends to these lists (a slice of a list is atomic),
+        # so a poll never waits for a replan
+        pos = self.session.positions
+        have = len(pos)
+        if played >= self.played_view:
+            self.played_view, self.played_at = min(played, have), time.monotonic()
+        k = min(max(since, 0), have)
+        part = pos[k : min(have, k + MAX_VIEW_FRAMES)]
+        cmd = self.pending or self.session.steer.cmd
+        lead = self.session.stats.lead_frames[-1] / self.session.seg.fps
         q = np.round(np.asarray(part) / self.config["scale"]).astype(np.int64) if part else []
         return {
             "since": k,
@@ -133,8 +146,7 @@ class LiveServer:
                 f"unknown field(s) {', '.join(sorted(unknown))}; expected "
                 f"{', '.join(sorted(STEER_FIELDS))}",
             )
-        with self.lock:
-            cmd = self.session.steer.cmd
+        cmd = self.pending or self.session.steer.cmd
         heading = _number(body, "heading", cmd.heading)
         speed = _number(body, "speed", cmd.speed)
         if not MIN_SPEED_MPS <= speed <= MAX_SPEED_MPS:
@@ -150,8 +162,7 @@ class LiveServer:
             new = Command(heading=heading, speed=speed, target=target).check()
         except InputError as err:
             raise RequestError(400, str(err)) from None
-        with self.lock:
-            self.session.steer_to(new)
+        self.pending = new  # the next tick plans for it (a poll or a key never waits for one)
         return {"command": _command_json(new)}
 
     def save(self, body: dict) -> dict:
