@@ -109,6 +109,7 @@ def run(graph: Path, segments: Path, ticks: int, params: FollowParams, cleanup: 
         "lead_s": np.asarray(s.stats.lead_frames[1:]) / seg.fps,
         "stalls": s.stats.stalls,
         "replans": s.steer.replans,
+        "reused": s.stats.reused,
         "heading_err_deg": np.degrees(errs),
         "response_s": np.asarray(late),
         "seconds": xz.shape[0] / seg.fps,
@@ -152,7 +153,8 @@ def main() -> None:
             m = run(graph, segments, args.ticks, params, args.foot_cleanup)
             print(f"run {r + 1}: {m['seconds']:.1f} s of motion, setup {m['setup_s']:.2f} s")
             print(
-                f"  replan ms  ({m['replans']} replans): {dist(m['replan_ms'])}   [target p99 ≤ 10]"
+                f"  replan ms  ({m['replans']} searches; {m['reused']} ticks reused an unchanged "
+                f"plan): {dist(m['replan_ms'])}   [target p99 ≤ 10]"
             )
             print(
                 f"  tick ms    (replan + commits + assembly + cleanup + FK): {dist(m['tick_ms'])}"

@@ -25,6 +25,7 @@ PIPELINE = [
     "render",
     "viewer",
     "overview",
+    "serve",
     "info",
 ]
 

@@ -293,7 +293,13 @@ def start_serve(w, out: Path) -> tuple[subprocess.Popen, str]:
 
 
 def _port_free(port: int) -> bool:
+    """The port can be listened on again as ``mgpipe serve --port`` would (SO_REUSEADDR, as
+    ``http.server`` sets: the closed connections' TIME_WAIT does not count) and nothing answers."""
+    with socket.socket() as c:
+        if c.connect_ex(("127.0.0.1", port)) == 0:
+            return False
     with socket.socket() as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             sock.bind(("127.0.0.1", port))
         except OSError:
@@ -305,8 +311,10 @@ def _port_free(port: int) -> bool:
 def test_ctrl_c_stops_serve_cleanly(walk16, tmp_path):
     proc, url = start_serve(walk16, tmp_path / "out" / "s.amc")
     try:
-        code, reply = request(url + "frames?since=0&played=0")
-        assert code == 200 and reply["n"] > 0
+        end = time.monotonic() + 30
+        while request(url + "frames?since=0&played=0")[1]["n"] == 0:  # it streams
+            assert time.monotonic() < end
+            time.sleep(0.2)
         port = int(url.rsplit(":", 1)[1].strip("/"))
         assert not _port_free(port)
         proc.send_signal(signal.SIGINT)

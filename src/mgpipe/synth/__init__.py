@@ -10,4 +10,6 @@ The stages, in the order a synthesis runs them (``synthesis`` runs them end to e
 - ``footskate``: planted feet pinned (``CleanupParams``; ``StreamCleanup`` for chunks)
 - ``writer``: the AMC/BVH file and ``path.tsv`` (format: ``io.pathtable``), atomically
 - ``synthesis``: ``synthesize``/``clean_synthesis`` in memory, ``write_synthesis`` streamed
+- ``steer``: live steering, the follow search replanned from the last committed step
+- ``live``: a steered motion's frames made as its steps are committed (``LiveSession``)
 """

@@ -149,12 +149,14 @@ class LiveMotion:
 
 @dataclass
 class TickStats:
-    """What the ticks did: replan times (s) and how far the cleaned frames led the client."""
+    """What the ticks did: search times (s, the ticks that ran one) and how far the cleaned
+    frames led the client."""
 
     replan_s: list[float] = field(default_factory=list)
     tick_s: list[float] = field(default_factory=list)
     lead_frames: list[int] = field(default_factory=list)  # cleaned − played, after each tick
     stalls: int = 0  # ticks that found fewer cleaned frames than the client had played
+    reused: int = 0  # ticks whose root and command were those of the last search (its plan)
 
 
 class LiveSession:
@@ -197,13 +199,22 @@ class LiveSession:
         """The command the next tick plans for (checked now: a bad one is refused here)."""
         self.steer.cmd = cmd.check()
 
+    def prime(self) -> None:
+        """Tick until the first ``LEAD_S`` of cleaned frames are there (before serving)."""
+        for _ in range(int(MAX_AHEAD_S / MAX_BURST_S) + 2):
+            if self.motion.final >= self.lead:
+                break
+            self.tick(0)
+
     def tick(self, played: int | None = None) -> None:
         if played is not None:
             self.played = max(self.played, int(played))
         t0 = time.perf_counter()
         self.steer.replan()
-        t1 = time.perf_counter()
-        self.stats.replan_s.append(t1 - t0)
+        if self.steer.searched:
+            self.stats.replan_s.append(time.perf_counter() - t0)
+        else:
+            self.stats.reused += 1
         if self.motion.final < self.played:
             self.stats.stalls += 1
         # commit what the cleanup will need to hand out ``lead`` frames (it holds ``hold``

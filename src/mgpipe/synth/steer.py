@@ -113,7 +113,9 @@ class Steering:
         self.search = Search(self.t, path_reference(self.goal(first), None, 1.0), params)
         self.committed: list[Level] = [first]
         self.plan: list[Level] = []
-        self.replans = 0
+        self.replans = 0  # searches run
+        self.searched = False  # whether the last ``replan`` ran one
+        self._planned_for: tuple | None = None
 
     @property
     def speed(self) -> float:
@@ -127,9 +129,18 @@ class Steering:
         return goal_path(at, cmd or self.cmd, self.p.horizon)
 
     def replan(self, cmd: Command | None = None) -> list[Level]:
-        """Plan from the last committed step toward ``cmd`` (default: the last command)."""
+        """Plan from the last committed step toward ``cmd`` (default: the last command).
+
+        When neither has changed since the last search its plan is the answer (the search is
+        deterministic: the same root and goal give the same walk) and none is run:
+        ``searched`` says which happened."""
         if cmd is not None:
             self.cmd = cmd.check()
+        key = (len(self.committed), self.cmd)
+        self.searched = key != self._planned_for or not self.plan
+        if not self.searched:
+            return self.plan
+        self._planned_for = key
         root = self.committed[-1].take(np.array([0]))
         root.cost = np.zeros(1)
         root.s0 = np.array([-self.t.travel_b[int(root.node[0])]])  # the goal starts there

@@ -1,2 +1,3 @@
-"""What a person looks at: the figures and GIF (``render``) and the HTML viewer. Imports
-everything below it (``core`` … ``evaluate``)."""
+"""What a person looks at: the figures and GIF (``render``), the HTML viewer (``viewer``) and
+the live steering page with its server (``live``). Imports everything below it (``core`` …
+``evaluate``)."""

@@ -76,7 +76,7 @@ class LiveServer:
         self.played_at = time.monotonic()  # … and when it came
         self.pending: Command | None = None  # the newest command, for the next tick
         with self.lock:
-            session.tick(0)
+            session.prime()
         self.ticker = threading.Thread(target=self._tick_loop, name="mgpipe-steer", daemon=True)
 
     @property
@@ -180,6 +180,7 @@ class LiveServer:
             r = np.asarray(st.replan_s) * 1e3
             return {
                 "replans": int(r.size),
+                "reused": st.reused,
                 "replan_ms": _percentiles(r),
                 "tick_ms": _percentiles(np.asarray(st.tick_s) * 1e3),
                 "stalls": st.stalls,
