@@ -330,10 +330,12 @@ def test_ctrl_c_stops_serve_cleanly(walk16, tmp_path):
 
 @pytest.mark.slow
 def test_keys_in_a_browser_steer_the_character(walk16, tmp_path):
-    """Headless Chromium loads the page and holds ArrowRight for 2 s (DevTools
+    """Headless Chromium loads the page (its map view: software WebGL would take the cores the
+    server needs) and holds ArrowRight for 2 s (DevTools
     Input.dispatchKeyEvent); the saved motion — read back from the .amc, not from the planner —
-    walks +z before the key (the start heading) and +x after it, passes the seam checks, and
-    the page never ran out of frames."""
+    walks +z before the key (the start heading) and +x 3–5 s after the first frame the key could
+    change (the end of the walk committed when it was pressed: the lead and the foot cleanup's
+    hold come first), passes the seam checks, and the page never ran out of frames."""
     from browser import Chromium, chromium_path
 
     if chromium_path() is None:
@@ -344,7 +346,7 @@ def test_keys_in_a_browser_steer_the_character(walk16, tmp_path):
     try:
         with Chromium() as b:
             since = len(b.events)
-            b.send("Page.navigate", url=url)
+            b.send("Page.navigate", url=url + "?view=map")  # no WebGL: the test's load is less
             b.wait_event("Page.loadEventFired", since)
             b.evaluate("window.mgLive.ready")
 
@@ -366,11 +368,16 @@ def test_keys_in_a_browser_steer_the_character(walk16, tmp_path):
             key = dict(key="ArrowRight", code="ArrowRight", windowsVirtualKeyCode=39)
             press = state()["frame"] * step
             b.send("Input.dispatchKeyEvent", type="rawKeyDown", **key)
+            # the first frame the new command can change: the committed walk's end then
+            turn = request(url + "stats")[1]["committed"]
             time.sleep(2.0)
             b.send("Input.dispatchKeyEvent", type="keyUp", **key)
-            release = state()["frame"] * step
             assert state()["sent"] == 1  # one command: heading +x
-            time.sleep(6.0)  # the turn reaches the frames played (lead + cleanup + turning)
+            want = turn + int(5.0 * fps)  # 3 s to turn, 2 s to measure
+            end = time.monotonic() + 60
+            while state()["frame"] * step < want:  # played that far (the saved frames: further)
+                assert time.monotonic() < end, (state(), want)
+                time.sleep(0.2)
             b.evaluate("document.getElementById('mg-save').click()")
             end = time.monotonic() + 30
             while state()["saved"] is None:
@@ -389,7 +396,6 @@ def test_keys_in_a_browser_steer_the_character(walk16, tmp_path):
     xz = root[:, [0, 2]]
     before = xz[press] - xz[press - int(1.5 * fps)]
     assert before[1] > 0.8 and abs(before[0]) < 0.5 * before[1], before  # +z: the start heading
-    a = release + int(2.5 * fps)
-    assert n - a >= int(1.5 * fps), (n, a)
-    after = xz[n - 1] - xz[a]
+    assert n >= want and press < turn
+    after = xz[want - 1] - xz[want - 1 - int(2.0 * fps)]
     assert after[0] > 0.8 and abs(after[1]) < 0.5 * after[0], after  # +x: ArrowRight

@@ -56,7 +56,16 @@
   }
   const trail = [];  // root (x, z) every view frame shown
   let busy = false, shown = -1;
+  // ?view=map: the map alone, no 3D scene (a slow machine, or a software-rendered browser)
+  const only2d = new URLSearchParams(location.search).get("view") === "map";
+  function drawn(k) {
+    const p = pose(k);
+    busy = false; shown = k; live.drawn++;
+    drawMap(p.rx, p.rz);
+    el("mg-time").textContent = ((k * C.step) / C.fps).toFixed(1) + " s";
+  }
   function draw(k) {
+    if (only2d) { drawn(k); return Promise.resolve(); }
     const p = pose(k);
     busy = true;
     const lay = {};
@@ -70,11 +79,8 @@
     const cam = camera(p.rx, p.rz);
     lay["scene.camera.center"] = cam.center;
     lay["scene.camera.eye"] = cam.eye;
-    return Plotly.update(gd, { x: [p.X], y: [p.Y], z: [p.Z] }, lay, [0]).then(() => {
-      busy = false; shown = k; live.drawn++;
-      drawMap(p.rx, p.rz);
-      el("mg-time").textContent = ((k * C.step) / C.fps).toFixed(1) + " s";
-    }, (err) => { busy = false; fail(String(err)); });
+    return Plotly.update(gd, { x: [p.X], y: [p.Y], z: [p.Z] }, lay, [0]).then(
+      () => drawn(k), (err) => { busy = false; fail(String(err)); });
   }
   // The map: top-down, centred on the root, +z up and +x right; a click sets a target.
   const M = 20;  // pixels per metre
@@ -209,7 +215,8 @@
     type: "scatter3d", mode: "lines+markers", x: [], y: [], z: [], hoverinfo: "skip",
     line: { width: 6, color: colors }, marker: { size: sizes, color: colors },
   }];
-  live.ready = Plotly.newPlot(gd, figure, layout(), config).then(() => {
+  const scene = only2d ? Promise.resolve() : Plotly.newPlot(gd, figure, layout(), config);
+  live.ready = scene.then(() => {
     show(); poll(); requestAnimationFrame(tick);
   });
 })();

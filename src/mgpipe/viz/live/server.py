@@ -185,6 +185,7 @@ class LiveServer:
                 "tick_ms": _percentiles(np.asarray(st.tick_s) * 1e3),
                 "stalls": st.stalls,
                 "frames": self.session.motion.final,
+                "committed": self.session.steer.final_frames,  # where a new command can start
                 "played": self.played_view * self.session.view_step,
             }
 
@@ -258,6 +259,7 @@ class _Handler(BaseHTTPRequestHandler):
             routes = {
                 ("GET", "/"): lambda: self._reply(200, self.app.page, "text/html; charset=utf-8"),
                 ("GET", "/plotly.js"): self._plotly,
+                ("GET", "/favicon.ico"): lambda: self._reply(204, b"", "image/x-icon"),
                 ("GET", "/frames"): lambda: self._json(
                     200, self.app.frames(_only(query, {"since", "played"}))
                 ),
@@ -271,8 +273,8 @@ class _Handler(BaseHTTPRequestHandler):
                 if url.path in known:
                     raise RequestError(405, f"{method} {url.path}: method not allowed")
                 raise RequestError(404, f"{url.path[:80]}: no such page (try /)")
-            if method == "GET" and url.path in ("/", "/plotly.js", "/stats") and query:
-                raise RequestError(400, f"unknown parameter(s) {', '.join(sorted(query))}")
+            if method == "GET" and url.path in ("/", "/plotly.js", "/stats"):
+                _only(query, {"view"} if url.path == "/" else set())  # ?view=map: the page's
             fn()
         except RequestError as err:
             self._json(err.status, {"error": str(err)})
