@@ -19,4 +19,22 @@ export default [
       },
     },
   },
+  {
+    // the live steering page (src/mgpipe/viz/live/live.js, mgpipe serve): also polls its server
+    files: ["src/mgpipe/viz/live/*.js"],
+    languageOptions: {
+      ecmaVersion: 2020,
+      sourceType: "script",
+      globals: {
+        Plotly: "readonly",
+        document: "readonly",
+        window: "readonly",
+        location: "readonly",
+        fetch: "readonly",
+        setTimeout: "readonly",
+        URLSearchParams: "readonly",
+        requestAnimationFrame: "readonly",
+      },
+    },
+  },
 ];

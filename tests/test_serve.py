@@ -399,3 +399,21 @@ def test_keys_in_a_browser_steer_the_character(walk16, tmp_path):
     assert n >= want and press < turn
     after = xz[want - 1] - xz[want - 1 - int(2.0 * fps)]
     assert after[0] > 0.8 and abs(after[1]) < 0.5 * after[0], after  # +x: ArrowRight
+
+
+def test_the_page_script_parses_as_served(walk16, tmp_path):
+    """``node --check`` parses live.js with its tokens filled in (eslint lints it in .ci/run)."""
+    import shutil
+
+    from mgpipe.viz.live.page import live_config, live_page
+
+    if shutil.which("node") is None:
+        pytest.skip("node is not installed")
+    page = live_page(live_config(LiveSession(walk16["graph"], walk16["seg"])), "t")
+    script = page.split("<script>\n", 1)[1].split("</script>", 1)[0]
+    assert "CONFIG_ID" not in script and "mgpipe-live-config" in script
+    (tmp_path / "live.js").write_text(script, encoding="utf-8")
+    r = subprocess.run(
+        ["node", "--check", str(tmp_path / "live.js")], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr
