@@ -132,7 +132,9 @@ def test_a_target_is_walked_to(walk16):
     for _ in range(100):  # 10 s
         s.tick(played)
         played += 12
-        best = min(best, float(np.hypot(*(s.root_track()[-1] - [-3.0, 2.0]))))
+        xz = s.root_track()
+        if xz.shape[0]:
+            best = min(best, float(np.hypot(*(xz[-1] - [-3.0, 2.0]))))
     assert best < 0.6, best
 
 

@@ -128,6 +128,9 @@ class LiveMotion:
     def frames(self) -> Frames:
         """Every cleaned frame so far, as one block."""
         p = self.parts
+        if not p:
+            j = self.seg.local_rotations.shape[1]
+            return Frames(0, np.zeros((0, 3)), np.zeros((0, j, 4)), np.zeros(0, dtype=bool))
         if len(p) > 1:
 
             def cat(k: str) -> np.ndarray | None:
