@@ -385,9 +385,8 @@ def test_keys_in_a_browser_steer_the_character(walk16, tmp_path):
             while state()["saved"] is None:
                 assert time.monotonic() < end, state()
                 time.sleep(0.2)
-            st = state()
-            assert st["stalls"] == 0 and st["errors"] == 0, (st, request(url + "stats"))
-            assert b.errors() == []
+            st, served = state(), request(url + "stats")[1]
+            assert st["errors"] == 0 and b.errors() == [], (st, b.errors())
     finally:
         proc.send_signal(signal.SIGINT)
         proc.communicate(timeout=20)
@@ -401,6 +400,8 @@ def test_keys_in_a_browser_steer_the_character(walk16, tmp_path):
     assert n >= want and press < turn
     after = xz[want - 1] - xz[want - 1 - int(2.0 * fps)]
     assert after[0] > 0.8 and abs(after[1]) < 0.5 * after[0], after  # +x: ArrowRight
+    # the stream never ran out (last: on an overloaded machine this is what fails, docs/serve.md)
+    assert st["stalls"] == 0, (st, served)
 
 
 def test_the_page_script_parses_as_served(walk16, tmp_path):
