@@ -238,7 +238,7 @@ def write_segments(
 
     Clips are read twice, once to cut and once to copy their frames into the file, so the stage
     holds one clip at a time beside the file it builds (at 200k mirrored frames 1.2 GiB peak
-    held every clip; benchmarks/bench_scale.py). Returns the file read back (``read_back``
+    held every clip; benchmarks/scale_table.py). Returns the file read back (``read_back``
     False: without its frames, what the CLI needs to report)."""
     c0, heads, cuts, rots = scan_clips(clip_paths, length, blend, rotations=mirror)
     rig = Rig.from_skeleton(c0.skeleton)

@@ -8,7 +8,7 @@ distances (or its shards and the merge), graph, a 60 s walk and render run on wh
 Peak memory is the stage's own process (``os.wait4``'s ``ru_maxrss``), so the figures are per
 stage, not the benchmark's. The graph's edges and SCC share come from its ``graph.json``.
 
-Run: python benchmarks/bench_scale.py DB WORK [--metric pointcloud|joint_angle]
+Run: python benchmarks/scale_table.py DB WORK [--metric pointcloud|joint_angle]
          [--method sparse] [--threads 2] [--skip segment,render] [--shards S]
 """
 
@@ -141,7 +141,7 @@ def main(argv: list[str]) -> int:
         print("graph.json:", {k: g.get(k) for k in keys})
     dg = sum(rows[k]["wall_s"] for k in rows if k.startswith(("distances", "merge", "graph")))
     print(f"distances + graph: {dg:.0f} s wall")
-    (w / "bench_scale.json").write_text(
+    (w / "scale_table.json").write_text(
         json.dumps({"frames": frames, "segments": n_seg, "stages": rows}, indent=1)
     )
     return 0
