@@ -42,7 +42,7 @@ distance:
   weights: {}           # per-bone weights, e.g. {lfemur: 2, rfemur: 2}
   method: auto          # dense N×N, or sparse (pairs under a radius; same graph); auto: sparse from N = 10000
   shards: 1             # jobs over the rows (each its own cluster job), merged by one more
-  keep_quantile: 0.01   # sparse: keep pairs under this quantile (must cover graph.threshold)
+  keep_quantile: null   # sparse: also keep pairs under this quantile (default: what graph's auto needs)
   keep_radius: null     # sparse: ... and under at least this distance (for a fixed threshold)
 
 graph:

@@ -50,19 +50,33 @@ def sparse_file(tmp, seg, metric, **kw):
     return out
 
 
+def dense_cap(dense: np.ndarray, seg, ceiling: float = 0.9) -> float:
+    """The largest threshold auto can choose, from the dense matrix itself (every row is the
+    sample below 4·10⁶ values): max(q0.003 lowered to 10/(N−1), natural-successor q``ceiling``)."""
+    n = seg.n
+    nxt = seg.natural_next()
+    ok = nxt >= 0
+    t_q = np.quantile(dense[~np.eye(n, dtype=bool)], min(0.003, 10 / (n - 1)))
+    return max(float(t_q), float(np.quantile(dense[ok, nxt[ok]], ceiling)))
+
+
 @pytest.mark.parametrize("metric", METRICS)
-def test_stores_every_pair_under_the_radius(synthetic, metric):
+@pytest.mark.parametrize("keep", [0.05, None])
+def test_stores_every_pair_under_the_radius(synthetic, metric, keep):
     tmp, seg = synthetic
     dense = compute_distances(seg, metric).distances
-    with open_distances(sparse_file(tmp, seg, metric, keep_quantile=0.05, pivots=6)) as df:
+    with open_distances(sparse_file(tmp, seg, metric, keep_quantile=keep, pivots=6)) as df:
         sp = df.distances
         assert df.layout == "csr" and sp.shape == dense.shape
         off = ~np.eye(seg.n, dtype=bool)
-        assert sp.radius == pytest.approx(np.quantile(dense[off], 0.05), rel=1e-12)
+        cap = dense_cap(dense, seg)
+        assert sp.attrs["cap"] == pytest.approx(cap, rel=1e-12)
+        want_r = cap if keep is None else max(cap, np.quantile(dense[off], keep))
+        assert sp.radius == pytest.approx(want_r, rel=1e-12)
+        assert sp.attrs["rounds"] == 1 and sp.attrs["keep_quantile"] == (keep or 0)
         want = np.argwhere(dense <= sp.radius)
         got = np.stack([sp.rows(), sp.indices], axis=1)
         np.testing.assert_array_equal(got, want)  # the same pairs, none missed, none extra
-        assert 0.04 * seg.n**2 < sp.nnz < 0.07 * seg.n**2
         np.testing.assert_allclose(sp.data, dense[sp.rows(), sp.indices], rtol=1e-12, atol=1e-12)
         nxt = seg.natural_next()
         ok = nxt >= 0
@@ -73,6 +87,7 @@ def test_stores_every_pair_under_the_radius(synthetic, metric):
 
 
 @pytest.mark.parametrize("metric", METRICS)
+@pytest.mark.parametrize("keep", [0.2, None])
 @pytest.mark.parametrize(
     "opts",
     [
@@ -84,28 +99,65 @@ def test_stores_every_pair_under_the_radius(synthetic, metric):
         {"threshold": "q0.02", "local_minima": True, "self_edges": True},
     ],
 )
-def test_graph_from_sparse_equals_graph_from_dense(synthetic, metric, opts):
+def test_graph_from_sparse_equals_graph_from_dense(synthetic, metric, keep, opts):
+    """With a wide radius, and with the default one (what auto needs): the dense graph, or
+    (local minima, which may need pairs above the cap) the error naming the radius."""
     tmp, seg = synthetic
     dense = compute_distances(seg, metric).distances
     opts = dict(opts)
     if str(opts["threshold"]).startswith("q"):
+        if keep is None:
+            pytest.skip("a fixed threshold needs --keep-quantile or --keep-radius")
         off = ~np.eye(seg.n, dtype=bool)
         opts["threshold"] = float(np.quantile(dense[off], float(opts["threshold"][1:])))
     want = build_graph(dense, seg, **opts)
-    with open_distances(sparse_file(tmp, seg, metric, keep_quantile=0.2)) as df:
-        got = build_graph(df.distances, seg, **opts)
+    with open_distances(sparse_file(tmp, seg, metric, keep_quantile=keep)) as df:
+        if keep is None and opts.get("local_minima"):
+            try:
+                got = build_graph(df.distances, seg, **opts)
+            except InputError as err:
+                assert "radius" in str(err)
+                return
+        else:
+            got = build_graph(df.distances, seg, **opts)
     same_graph(got, want)
     assert want.summary["transitions"] > 0
 
 
+@pytest.mark.parametrize("metric", METRICS)
+def test_no_ceiling_widens_until_the_graph_covers(synthetic, tmp_path, metric):
+    """auto_ceiling 0: the unsharded stage widens along the graph's levels until covered and
+    gives the dense graph; a sharded run keeps the 0.01 quantile (the graph then asks)."""
+    tmp, seg = synthetic
+    dense = compute_distances(seg, metric).distances
+    want = build_graph(dense, seg, auto_ceiling=0)
+    out = tmp_path / "wide.h5"
+    info = write_sparse(out, seg, metric, auto_ceiling=0)
+    assert info["rounds"] > 1  # these random walks need ~7 % for 90 % coverage
+    with open_distances(out) as df:
+        sp = df.distances
+        assert sp.radius >= want.threshold and np.isnan(sp.attrs["cap"])
+        np.testing.assert_array_equal(
+            np.stack([sp.rows(), sp.indices], 1), np.argwhere(dense <= sp.radius)
+        )
+        same_graph(build_graph(sp, seg, auto_ceiling=0), want)
+    part = tmp_path / "part.h5"
+    write_sparse(part, seg, metric, auto_ceiling=0, shard=(1, 2))
+    with h5py.File(part) as h5:
+        off = ~np.eye(seg.n, dtype=bool)
+        assert h5.attrs["radius"] == pytest.approx(np.quantile(dense[off], 0.01), rel=1e-12)
+
+
 def test_radius_too_small_is_an_error(synthetic):
     tmp, seg = synthetic
-    with open_distances(sparse_file(tmp, seg, "pointcloud", keep_quantile=0.001)) as df:
+    # a file for a graph whose auto never passes natural-successor q0.01, read by a graph that
+    # asks more (a threshold above the radius; no ceiling and full coverage)
+    with open_distances(sparse_file(tmp, seg, "pointcloud", auto_ceiling=0.01)) as df:
         r = df.distances.radius
         with pytest.raises(InputError, match="radius"):
             build_graph(df.distances, seg, threshold=2 * r)
-        with pytest.raises(InputError, match="auto-coverage"):
-            build_graph(df.distances, seg, threshold="auto", auto_coverage=1.0)
+        with pytest.raises(InputError, match="auto-coverage"):  # no ceiling: above the radius
+            build_graph(df.distances, seg, threshold="auto", auto_coverage=1.0, auto_ceiling=0)
         build_graph(df.distances, seg, threshold=r)  # at the radius itself: every pair is there
 
 
@@ -151,8 +203,8 @@ def test_cli_graph_reads_either_form(synthetic, tmp_path):
     graphs, sums = {}, {}
     for method in ("dense", "sparse"):
         d = tmp_path / f"{method}.h5"
-        keep = ["--keep-quantile", "0.1"]  # these random walks need 7% for 90% coverage
-        assert main(["distances", str(seg.path), "--method", method, *keep, "-o", str(d)]) == 0
+        # the defaults: these random walks need 7 % for 90 % coverage, the radius follows
+        assert main(["distances", str(seg.path), "--method", method, "-o", str(d)]) == 0
         g = tmp_path / f"{method}.graphml"
         assert main(["graph", str(d), str(seg.path), "-o", str(g)]) == 0
         graphs[method] = read_graph(g)

@@ -174,11 +174,14 @@ properties:
         maximum: 1000
         default: 1
       keep_quantile:
-        description: sparse; keep every pair under this quantile of the sampled distances (must cover graph.threshold)
-        type: number
-        exclusiveMinimum: 0
-        maximum: 1
-        default: 0.01
+        description: >
+          sparse; also keep every pair under this quantile of the sampled distances (null: only
+          the pairs the graph's auto threshold can choose, with graph.auto_degree and
+          graph.auto_ceiling; with auto_ceiling 0 a sharded run keeps the 0.01 quantile)
+        oneOf:
+          - {type: number, exclusiveMinimum: 0, maximum: 1}
+          - {type: "null"}
+        default: null
       keep_radius:
         description: sparse; keep every pair under at least this distance (for a fixed graph.threshold)
         oneOf:

@@ -26,7 +26,8 @@ from .sparse_layout import read_entries, write_arrays
 # Attributes every shard of one run shares (and the sparse stage's parameters, when sparse).
 _SAME = ("format", "layout", "metric", "units", "blend", "length", "segments")
 _SAME += ("segments_fingerprint", "weights", "root_motion")
-_SAME_SPARSE = ("radius", "keep_quantile", "keep_radius", "pivots")
+_SAME_SPARSE = ("radius", "cap", "keep_quantile", "keep_radius", "pivots", "rounds")
+_SAME_SPARSE += ("auto_quantile", "auto_degree", "auto_ceiling", "auto_coverage")
 # Attributes of one shard's run only: summed (csr) or rewritten for the whole.
 _PER_SHARD = ("candidates", "bound_passed", "row_start", "row_stop")
 

@@ -17,6 +17,20 @@ which add up. End windows are grouped by the tree order of their own vectors, an
 computed by the dense kernel (``DistancePlan.cross``) on the union of its remaining candidates:
 stored entries are the dense matrix's (equal to ~1e-12; BLAS rounds per shape).
 
+The radius (``mgpipe.graph.sparse_radius``) follows the graph, not the pair count: it is the
+largest threshold the graph stage's auto rule can choose with the same ``auto_*`` parameters
+(with a ceiling: ``max(t_q, natural-successor quantile)``, at most ``auto_degree`` transitions per
+segment on average from t_q plus the pairs cheaper than most natural continuations), widened
+only by an explicit ``keep_quantile`` or ``keep_radius``. Why the graph is then the dense one:
+(1) every stored entry is the dense kernel's value, and no pair ≤ radius is missed (the bounds
+above are lower bounds, searched with a slack); (2) the cap is computed from the quantile
+sample's rows and the natural-successor distances, both stored, by the very function the graph
+stage calls, so it gets the same cap bit for bit; (3) the graph stage probes levels only up to
+the cap (or, with no ceiling, up to the level the widening reached, whose pairs cover), and
+every pair it reads is ≤ radius. ``--local-minima`` with a ceiling may need pairs above it
+(whether more coverage lies above): then the graph stage either sees it in the stored pairs or
+stops with its error, never another graph.
+
 Stored (``mgpipe.graph.sparse_layout``; docs/formats.md, "Distances, sparse layout"): CSR of every
 entry ``d_ij ≤ radius`` (diagonal included), the natural-successor distances ``d_{i,i+1}``, and the
 rows of the auto threshold's quantile sample in full — what ``mgpipe graph`` needs to give the
@@ -42,8 +56,10 @@ from .metrics import DEFAULT_METRIC
 from .plan import DistancePlan
 from .segments import Segments
 from .sparse_layout import write_arrays, write_vector
+from .sparse_radius import KEEP_QUANTILE, sparse_radius
+from .threshold_cap import AUTO_CEILING, AUTO_COVERAGE, AUTO_DEGREE, AUTO_QUANTILE
 
-KEEP_QUANTILE = 0.01  # default radius: this quantile of the sampled distances (see docs)
+__all__ = ["KEEP_QUANTILE", "write_sparse", "choose_method", "search"]
 PIVOTS = 16  # pivot windows of the k-d tree (measured in benchmarks/bench_sparse.py)
 SHARE_PIVOTS = 8  # of those, the pivots of the shares' bound (joint_angle: bones)
 AUTO_SPARSE_N = 10_000  # --method auto: sparse from this many segments (docs/formats.md)
@@ -122,11 +138,16 @@ def compute_sample(plan: DistancePlan, rows: np.ndarray, threads: int | None = N
     return out
 
 
-def sample_quantile(sample: np.ndarray, rows: np.ndarray, q: float) -> float:
-    """The ``q`` quantile of the sample's off-diagonal entries (as ``graph`` computes it)."""
+def offdiagonal(sample: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """The sample's off-diagonal entries, sorted (the values ``graph``'s auto threshold reads)."""
     mask = np.ones(sample.shape, dtype=bool)
     mask[np.arange(rows.size), rows] = False
-    vals = sample[mask]
+    return np.sort(sample[mask])
+
+
+def sample_quantile(sample: np.ndarray, rows: np.ndarray, q: float) -> float:
+    """The ``q`` quantile of the sample's off-diagonal entries (as ``graph`` computes it)."""
+    vals = offdiagonal(sample, rows)
     return float(np.quantile(vals, q)) if vals.size else 0.0
 
 
@@ -244,42 +265,64 @@ def write_sparse(
     metric: str = DEFAULT_METRIC,
     weights: Mapping[str, float] | None = None,
     *,
-    keep_quantile: float = KEEP_QUANTILE,
+    keep_quantile: float | None = None,
     keep_radius: float | None = None,
     pivots: int = PIVOTS,
     shard: tuple[int, int] | None = None,
     progress: bool | None = None,
     threads: int | None = None,
     root_motion: Mapping[str, float] | None = None,
+    auto_quantile: float = AUTO_QUANTILE,
+    auto_degree: float = AUTO_DEGREE,
+    auto_ceiling: float = AUTO_CEILING,
+    auto_coverage: float = AUTO_COVERAGE,
 ) -> dict[str, Any]:
-    """The sparse stage: radius ``max(keep_quantile of the sample, keep_radius)``; writes every
-    entry ≤ radius atomically (CSR; a shard ``(k, S)``: the k-th of S runs of row groups, as
-    COO rows, joined by ``merge_distances``). Returns figures (counts and seconds per phase)."""
+    """The sparse stage: the radius the graph's auto threshold needs (``sparse_radius``, with the
+    graph stage's ``auto_*`` parameters), widened by ``keep_quantile`` and ``keep_radius`` when
+    given; writes every entry ≤ radius atomically (CSR; a shard ``(k, S)``: the k-th of S runs of
+    row groups, as COO rows, joined by ``merge_distances``). Returns figures (counts and seconds
+    per phase)."""
     weights = dict(weights or {})
     _check_params(keep_quantile, keep_radius, pivots)
+    auto = {"quantile": auto_quantile, "degree": auto_degree, "ceiling": auto_ceiling}
+    auto["coverage"] = auto_coverage
     t0 = time.perf_counter()
     plan = DistancePlan(seg, metric, weights, root_motion)
     times: dict[str, float] = {}
     srows = sample_rows(plan.n)
     sample = compute_sample(plan, srows, threads)
-    radius = sample_quantile(sample, srows, keep_quantile) if srows.size else 0.0
-    radius = max(radius, float(keep_radius or 0.0))
+    natural = natural_distances(plan, seg.natural_next())
     times["sample"] = time.perf_counter() - t0
     t = time.perf_counter()
     piv, end, start = pivot_features(plan, pivots)
     shares = plan.kernel.pivot_shares(piv[:SHARE_PIVOTS])
     times["pivots"] = time.perf_counter() - t
     t = time.perf_counter()
-    i, j, d, counts = search(plan, radius, (end, start), shard, progress, shares, threads)
+    part = shard is not None and shard != (1, 1)
+    plan_r = sparse_radius(
+        offdiagonal(sample, srows), natural, plan.n, keep_quantile, keep_radius, auto, part
+    )
+
+    def run(radius: float):
+        return search(plan, radius, (end, start), shard, progress, shares, threads)
+
+    if plan_r.widen is None:
+        radius, rounds = plan_r.radius, 1
+        i, j, d, counts = run(radius)
+    else:
+        radius, (i, j, d, counts), rounds = plan_r.widen(run, seg.natural_next())
     times["search"] = time.perf_counter() - t
-    t = time.perf_counter()
-    natural = natural_distances(plan, seg.natural_next())
-    times["natural"] = time.perf_counter() - t
     params = {
         "radius": radius,
-        "keep_quantile": keep_quantile,
+        "cap": plan_r.cap,
+        "keep_quantile": float(keep_quantile or 0.0),
         "keep_radius": float(keep_radius or 0.0),
         "pivots": piv.size,
+        "auto_quantile": float(auto_quantile),
+        "auto_degree": float(auto_degree),
+        "auto_ceiling": float(auto_ceiling),
+        "auto_coverage": float(auto_coverage),
+        "rounds": rounds,
         "candidates": counts["candidates"],
         "bound_passed": counts["bound_passed"],
     }
@@ -291,6 +334,8 @@ def write_sparse(
         "units": plan.units,
         "layout": "csr",
         "radius": radius,
+        "cap": plan_r.cap,
+        "rounds": rounds,
         "nnz": int(d.size),
         "pivots": int(piv.size),
         **counts,
@@ -298,8 +343,8 @@ def write_sparse(
     }
 
 
-def _check_params(keep_quantile: float, keep_radius: float | None, pivots: int) -> None:
-    if not (0 < keep_quantile <= 1):
+def _check_params(keep_quantile: float | None, keep_radius: float | None, pivots: int) -> None:
+    if keep_quantile is not None and not (0 < keep_quantile <= 1):
         raise InputError.of_param(
             "keep_quantile", "expected 0 < --keep-quantile ≤ 1", f"found {keep_quantile}"
         )

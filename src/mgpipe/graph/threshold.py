@@ -19,24 +19,21 @@ from .edges import (
     stored_pairs_below,
 )
 from .sparse_layout import SparseDistances
+from .threshold_cap import (
+    AUTO_CEILING,
+    AUTO_COVERAGE,
+    AUTO_DEGREE,
+    AUTO_QUANTILE,
+    ceiling_cap,
+    first_level,
+    level_threshold,
+    lowered_quantile,
+    quantile_levels,
+)
 from .weights import scc_coverage
 
-# auto threshold: at least this quantile of the off-diagonal distances … (0.3 %: on walker_fwd3 the
-# 1 % level gave foot skating 1.31–1.63× the worst source over seeds 0–3, 0.3 % gives 1.01–1.24×
-# over seeds 0–7 with every 1-minute walk still visiting all three clips; coverage below keeps it
-# connected)
-AUTO_QUANTILE = 0.003
-AUTO_COVERAGE = 0.90  # … and at least enough for the largest SCC to hold this node fraction
-# … but never a quantile giving more than this many transitions per segment: a fixed quantile's
-# out-degree grows with the database (0.3 % of 33,175 segments: 99 per node, and walks that take a
-# transition at nearly every segment skated 0.70–0.97× the median source in 2 of 5 seeds even
-# after the footskate cleanup; 10 per node: docs/design.md §2). Below 3,334 segments it is inert.
-AUTO_DEGREE = 10.0
-# … and never above the larger of t_q and this quantile of the natural-successor distances
-# d(i, i+1): a transition costlier than 90 % of the data's own continuations is not added to
-# reach coverage; the graph keeps fewer segments instead (issue 21: CMU 09's auto 15.06 became
-# 8.13, its walks' precision 0.10 → 0.45; walker_back_side 3.37 → 3.05, P 0.50 → 0.83). 0: none.
-AUTO_CEILING = 0.9
+__all__ = ["AUTO_CEILING", "AUTO_COVERAGE", "AUTO_DEGREE", "AUTO_QUANTILE", "auto_threshold"]
+
 
 
 def offdiagonal_sample(dist: Any) -> np.ndarray:
@@ -91,9 +88,7 @@ class _CoverageProbe:
         self._stored: list[float] = []  # sparse: coverage with every stored pair
 
     def t_at(self, k: int) -> float:
-        if k >= self.top:
-            return float(np.nextafter(self.vals[-1], np.inf))
-        return float(np.quantile(self.vals, self.levels[k]))
+        return level_threshold(self.vals, self.levels, k)
 
     def _coverage(self, s: np.ndarray, d: np.ndarray) -> float:
         src = np.concatenate([s, self.nat_src])
@@ -140,14 +135,6 @@ class _CoverageProbe:
                 s, d = pairs_below(self.dist, t, self.self_edges, with_distance=False)
                 self.seen[k] = self._coverage(s, d)
         return self.seen[k]
-
-
-def _levels(quantile: float) -> np.ndarray:
-    """The quantile levels probed: 0.1 % steps, plus ``quantile`` when it is off them."""
-    levels = np.round(np.arange(1, 1001) / 1000, 3)
-    if not np.isclose(levels, quantile, rtol=0, atol=1e-12).any():  # off the 0.1 % steps
-        levels = np.sort(np.append(levels, quantile))
-    return levels
 
 
 def _first_covering(cover: _CoverageProbe, lo: int, coverage: float, top: int | None = None) -> int:
@@ -213,14 +200,12 @@ def auto_threshold(
         return float("inf"), {"rule": "single node", "quantile": 1.0, "coverage_reached": True}
     if local_minima and pool is None:
         pool = MinimaPool.of(dist, natural_next, self_edges)
-    if degree > 0 and n > 1:
-        quantile = min(quantile, degree / (n - 1))
-    levels = _levels(quantile)
+    quantile = lowered_quantile(quantile, degree, n)
+    levels = quantile_levels(quantile)
     cover = _CoverageProbe(dist, natural_next, vals, levels, self_edges, pool, coverage)
-    lo = min(int(np.searchsorted(levels, quantile - 1e-12)), cover.top)
+    lo = first_level(levels, quantile)
     nat = natural_distances(dist, natural_next) if ceiling > 0 else np.zeros(0)
-    nat = nat[np.isfinite(nat)]
-    cap = max(cover.t_at(lo), float(np.quantile(nat, ceiling))) if nat.size else None
+    cap = ceiling_cap(vals, nat, quantile, ceiling)
     k = None
     if cap is not None:
         # Search only up to the ceiling: the answer never lies above it, and sparse distances

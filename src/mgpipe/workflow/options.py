@@ -57,6 +57,10 @@ def _same(value: Any) -> Any:
     return value
 
 
+def _float_or_none(value: Any) -> float | None:
+    return None if value is None else float(value)
+
+
 @dataclass(frozen=True)
 class Option:
     """One command-line option of a stage and the config key it comes from."""
@@ -78,8 +82,11 @@ STAGES: dict[str, tuple[Option, ...]] = {
         Option("weights", "distance.weights", _weights),
         Option("root_motion", "distance.root_motion", _weights),
         Option("method", "distance.method"),
-        Option("keep_quantile", "distance.keep_quantile", float),
-        Option("keep_radius", "distance.keep_radius", lambda r: None if r is None else float(r)),
+        Option("keep_quantile", "distance.keep_quantile", _float_or_none),
+        Option("keep_radius", "distance.keep_radius", _float_or_none),
+        # the sparse radius covers what the graph's auto threshold can choose with these
+        Option("auto_degree", "graph.auto_degree"),
+        Option("auto_ceiling", "graph.auto_ceiling"),
     ),
     "graph": (
         Option("threshold", "graph.threshold"),

@@ -79,9 +79,10 @@ def _register_distances(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--keep-quantile",
         type=fraction,
-        default=KEEP_QUANTILE,
-        help=f"sparse: keep every pair under this quantile of the sampled distances "
-        f"(default {KEEP_QUANTILE}; must cover the graph's threshold)",
+        default=None,
+        help="sparse: keep every pair under at least this quantile of the sampled distances "
+        "(default: only what the graph's auto threshold needs, --auto-*; with --auto-ceiling 0 "
+        f"a sharded run keeps {KEEP_QUANTILE})",
     )
     parser.add_argument(
         "--keep-radius",
@@ -95,6 +96,7 @@ def _register_distances(sub: argparse._SubParsersAction) -> None:
         default=PIVOTS,
         help=f"sparse: pivot windows (default {PIVOTS})",
     )
+    add_auto_options(parser, sparse=True)
     parser.add_argument(
         "--progress",
         action=argparse.BooleanOptionalAction,
@@ -108,6 +110,40 @@ def _register_distances(sub: argparse._SubParsersAction) -> None:
         help="row threads (default: the CPUs this process may use, at most 4)",
     )
     parser.set_defaults(func=_distances, io=lambda a: ([a.segments], {"-o": a.output}, ()))
+
+
+def add_auto_options(parser: argparse.ArgumentParser, sparse: bool = False) -> None:
+    """The auto threshold's options: the graph stage's, and the sparse distances stage's, which
+    stores every pair the graph can choose with them (the same values give the dense graph)."""
+    pre = "sparse (stores what the graph's auto threshold needs with the same value): " * sparse
+    parser.add_argument(
+        "--auto-quantile",
+        type=fraction,
+        default=AUTO_QUANTILE,
+        help=pre + f"auto: lower bound as a quantile of the distances (default {AUTO_QUANTILE})",
+    )
+    parser.add_argument(
+        "--auto-degree",
+        type=float,
+        default=AUTO_DEGREE,
+        help=pre + "auto: the quantile is lowered so that segments get at most this many transitions "
+        f"on average (default {AUTO_DEGREE:g}; 0: no cap; it matters from "
+        f"{int(AUTO_DEGREE / AUTO_QUANTILE) + 1:,} segments)",
+    )
+    parser.add_argument(
+        "--auto-ceiling",
+        type=fraction,
+        default=AUTO_CEILING,
+        help=pre + "auto: never above the larger of the quantile part and this quantile of the "
+        f"natural-successor distances (default {AUTO_CEILING:g}; 0: no ceiling); the graph "
+        "keeps fewer segments instead, with a warning",
+    )
+    parser.add_argument(
+        "--auto-coverage",
+        type=fraction,
+        default=AUTO_COVERAGE,
+        help=pre + f"auto: node fraction the largest SCC must reach (default {AUTO_COVERAGE})",
+    )
 
 
 def _register_merge(sub: argparse._SubParsersAction) -> None:
@@ -135,34 +171,7 @@ def _register_graph(sub: argparse._SubParsersAction) -> None:
         "the --auto-quantile of all distances and the smallest t whose largest "
         "strongly connected component holds --auto-coverage of the nodes",
     )
-    parser.add_argument(
-        "--auto-quantile",
-        type=fraction,
-        default=AUTO_QUANTILE,
-        help=f"auto: lower bound as a quantile of the distances (default {AUTO_QUANTILE})",
-    )
-    parser.add_argument(
-        "--auto-degree",
-        type=float,
-        default=AUTO_DEGREE,
-        help="auto: the quantile is lowered so that segments get at most this many transitions "
-        f"on average (default {AUTO_DEGREE:g}; 0: no cap; it matters from "
-        f"{int(AUTO_DEGREE / AUTO_QUANTILE) + 1:,} segments)",
-    )
-    parser.add_argument(
-        "--auto-ceiling",
-        type=fraction,
-        default=AUTO_CEILING,
-        help="auto: never above the larger of the quantile part and this quantile of the "
-        f"natural-successor distances (default {AUTO_CEILING:g}; 0: no ceiling); the graph "
-        "keeps fewer segments instead, with a warning",
-    )
-    parser.add_argument(
-        "--auto-coverage",
-        type=fraction,
-        default=AUTO_COVERAGE,
-        help=f"auto: node fraction the largest SCC must reach (default {AUTO_COVERAGE})",
-    )
+    add_auto_options(parser)
     parser.add_argument(
         "--successor-factor",
         type=positive,
@@ -192,6 +201,12 @@ def _register_graph(sub: argparse._SubParsersAction) -> None:
 
 
 def _distances(args: argparse.Namespace) -> int:
+    check_graph_options(
+        auto_quantile=args.auto_quantile,
+        auto_coverage=args.auto_coverage,
+        auto_degree=args.auto_degree,
+        auto_ceiling=args.auto_ceiling,
+    )
     seg = read_segments(args.segments)
     shard = parse_shard(args.shard)
     method = choose_method(args.method, seg.n)
@@ -224,9 +239,14 @@ def _distances(args: argparse.Namespace) -> int:
             progress=args.progress,
             threads=args.threads,
             root_motion=root_motion,
+            auto_quantile=args.auto_quantile,
+            auto_degree=args.auto_degree,
+            auto_ceiling=args.auto_ceiling,
+            auto_coverage=args.auto_coverage,
         )
         extra = (
-            f"sparse: {info['nnz']} pairs ≤ radius {info['radius']:.4g}, "
+            f"sparse: {info['nnz']} pairs ≤ radius {info['radius']:.4g} "
+            f"({info['rounds']} search{'es' if info['rounds'] > 1 else ''}), "
             f"{info['candidates']} candidates from the k-d tree, {info['bound_passed']} passed "
             f"the bound, {info['cells_evaluated']} computed; seconds: "
             + ", ".join(f"{k} {v:.1f}" for k, v in info["seconds"].items())
