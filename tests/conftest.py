@@ -6,6 +6,7 @@ from __future__ import annotations
 import shutil
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -100,3 +101,30 @@ def work(built: Path, tmp_path: Path, monkeypatch) -> Path:
     shutil.copytree(built, d)
     monkeypatch.chdir(d)
     return d
+
+
+def real_sets() -> list[str]:
+    """The embedded walk and every shared set (``cmu16_walk`` is the walk's own files; the CMU
+    subjects one set each: one skeleton per folder, listed when ../shared is there; the walker
+    sets are always listed and skip with the reason without it)."""
+    sets = ["walk", "walker_fwd3", "walker_back_side"]
+    cmu = DATA / "cmu_multi_subject"
+    if cmu.exists():
+        sets += [f"cmu_multi_subject/{p.name}" for p in sorted(cmu.iterdir()) if p.is_dir()]
+    return sets
+
+
+@pytest.fixture(scope="session")
+def real_segments(tmp_path_factory, converted) -> Callable[[str], Any]:
+    """name → that set's segments (L 30, Nb 10) written once per test session."""
+    made = {}
+
+    def get(name: str):
+        if name not in made:
+            tmp = tmp_path_factory.mktemp(name.replace("/", "_"))
+            from mgpipe.graph.segments import write_segments
+
+            made[name] = write_segments(tmp / "segments.h5", converted(name), 30, 10)
+        return made[name]
+
+    return get

@@ -5,8 +5,10 @@ from __future__ import annotations
 import h5py
 import numpy as np
 import pytest
+from conftest import real_sets
 from scipy.spatial.transform import Rotation
 from test_distance import POSE_ONLY, segments_of, smooth_channels
+from test_sparse import check_sparse_is_dense
 
 from mgpipe.cli.main import main
 from mgpipe.core.errors import InputError
@@ -116,6 +118,15 @@ def test_sparse_equals_dense_with_the_term(clips, metric):
     pose = compute_distances(seg, metric, root_motion=POSE_ONLY).distances
     moved = set(map(tuple, np.argwhere(pose <= np.quantile(pose, 0.05))))
     assert moved != set(map(tuple, want))  # the term changed which pairs are kept
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("metric", tuple(METRICS))
+@pytest.mark.parametrize("name", real_sets())
+def test_real_datasets_sparse_graph_with_a_strong_term(name, metric, real_segments, tmp_path):
+    """Every real set, the term well above its default share: the sparse stage's own radius
+    still gives the dense graph (the default weights: tests/test_sparse.py)."""
+    check_sparse_is_dense(real_segments(name), tmp_path, metric, root_motion=STRONG)
 
 
 def test_parse_and_errors(clips):

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import json
+import time
 
 import h5py
 import numpy as np
 import pytest
-from conftest import DATA
+from conftest import real_sets
 from test_distance import segments_of, smooth_channels
 
 from mgpipe.cli.main import main
@@ -17,8 +18,7 @@ from mgpipe.graph.distance import compute_distances, write_distances
 from mgpipe.graph.distances_file import open_distances
 from mgpipe.graph.merge import merge_distances
 from mgpipe.graph.metrics import METRICS as REGISTRY
-from mgpipe.graph.segments import write_segments
-from mgpipe.graph.sparse import choose_method, sample_quantile, write_sparse
+from mgpipe.graph.sparse import choose_method, write_sparse
 from mgpipe.io.graphml import read_graph
 
 METRICS = tuple(REGISTRY)  # every registered metric must give the dense stage's pairs
@@ -244,78 +244,69 @@ def test_method_choice_and_bad_options(synthetic, tmp_path, capsys):
 # ---- the embedded walk and every shared dataset small enough for the dense stage ---------------
 
 
-def real_sets() -> list[str]:
-    sets = ["walk", "walker_fwd3", "walker_back_side"]
-    cmu = DATA / "cmu_multi_subject"
-    if cmu.exists():
-        sets += [f"cmu_multi_subject/{p.name}" for p in sorted(cmu.iterdir()) if p.is_dir()]
-    return sets
-
-
-@pytest.fixture(scope="session")
-def real_segments(tmp_path_factory, converted):
-    made = {}
-
-    def get(name: str):
-        if name not in made:
-            tmp = tmp_path_factory.mktemp(name.replace("/", "_"))
-            made[name] = write_segments(tmp / "segments.h5", converted(name), 30, 10)
-        return made[name]
-
-    return get
+def check_sparse_is_dense(seg, tmp, metric: str, root_motion=None) -> dict:
+    """The default configuration (sparse radius as the stage chooses it, graph defaults) gives the
+    dense stage's graph; --local-minima the same graph or the error naming the radius; no ceiling
+    (widened radius) the dense graph too. Returns figures for the report."""
+    dense_file = tmp / f"dense_{metric}.h5"
+    t0 = time.perf_counter()
+    write_distances(dense_file, seg, metric, root_motion=root_motion)
+    with open_distances(dense_file) as df:
+        dense = df.distances[()]
+    want = build_graph(dense, seg)
+    t_dense = time.perf_counter() - t0
+    sp_file = tmp / f"sparse_{metric}.h5"
+    t0 = time.perf_counter()
+    info = write_sparse(sp_file, seg, metric, root_motion=root_motion)
+    with open_distances(sp_file) as df:
+        sp = df.distances
+        got = build_graph(sp, seg)
+        t_sparse = time.perf_counter() - t0
+        same_graph(got, want)
+        assert sp.radius == pytest.approx(dense_cap(dense, seg), rel=1e-12)
+        np.testing.assert_array_equal(
+            np.stack([sp.rows(), sp.indices], 1), np.argwhere(dense <= sp.radius)
+        )
+        np.testing.assert_allclose(sp.data, dense[sp.rows(), sp.indices], rtol=1e-12, atol=1e-12)
+        want_lm = build_graph(dense, seg, local_minima=True)
+        try:
+            lm = build_graph(sp, seg, local_minima=True)
+        except InputError as err:  # pairs above the cap decide: the dense stage's alone know
+            assert "radius" in str(err) and "auto-coverage" in str(err), err
+            lm = "error"
+        else:
+            same_graph(lm, want_lm)
+        t = sp.radius / 2  # a fixed threshold under the radius
+        try:
+            fixed = build_graph(dense, seg, threshold=t)
+        except InputError as err:  # too low for a cycle: the same error from both
+            assert "cycle" in str(err)
+            with pytest.raises(InputError, match="cycle"):
+                build_graph(sp, seg, threshold=t)
+        else:
+            same_graph(build_graph(sp, seg, threshold=t), fixed)
+    wide = tmp / f"wide_{metric}.h5"
+    rounds = write_sparse(wide, seg, metric, root_motion=root_motion, auto_ceiling=0)["rounds"]
+    with open_distances(wide) as df:
+        same_graph(
+            build_graph(df.distances, seg, auto_ceiling=0), build_graph(dense, seg, auto_ceiling=0)
+        )
+    return {
+        "n": seg.n,
+        "nnz": info["nnz"],
+        "candidates_per_segment": info["candidates"] / seg.n,
+        "dense_s": t_dense,
+        "sparse_s": t_sparse,
+        "local_minima": "same" if lm != "error" else "error",
+        "no_ceiling_rounds": rounds,
+    }
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("metric", METRICS)
 @pytest.mark.parametrize("name", real_sets())
-def test_real_datasets_same_graph_sparse_and_dense(name, real_segments, tmp_path):
-    """Both metrics, auto threshold (with and without --local-minima) and a fixed one."""
-    seg = real_segments(name)
-    for metric in METRICS:
-        dense_file = tmp_path / f"dense_{metric}.h5"
-        write_distances(dense_file, seg, metric)
-        with open_distances(dense_file) as df:
-            dense = df.distances[()]
-        want = build_graph(dense, seg)
-        want_lm = build_graph(dense, seg, local_minima=True)
-        # a radius that covers the auto thresholds the dense stage chose (heterogeneous CMU
-        # subjects need high quantiles to reach 90% coverage, local minima more)
-        q = [want.summary["threshold_quantile"]]
-        if want_lm.summary["auto_coverage_reached"]:
-            q.append(want_lm.summary["threshold_quantile"])
-        keep = min(1.0, max(0.01, max(q) + 0.01))
-        sp_file = tmp_path / f"sparse_{metric}.h5"
-        write_sparse(sp_file, seg, metric, keep_quantile=keep)
-        with open_distances(sp_file) as df:
-            sp = df.distances
-            assert sp.radius == pytest.approx(
-                sample_quantile(dense, np.arange(seg.n), keep), rel=1e-12
-            )
-            np.testing.assert_array_equal(
-                np.stack([sp.rows(), sp.indices], 1), np.argwhere(dense <= sp.radius)
-            )
-            same_graph(build_graph(sp, seg), want)
-            if want_lm.summary["auto_coverage_reached"]:
-                same_graph(build_graph(sp, seg, local_minima=True), want_lm)
-            elif want_lm.summary["ceiling_bound"]:
-                # the dense stage stopped at the ceiling because more coverage lies above it:
-                # the sparse stage sees that when its stored pairs show it, else it asks for a
-                # larger radius; never another graph
-                try:
-                    got = build_graph(sp, seg, local_minima=True)
-                except InputError as err:
-                    assert "auto-coverage" in str(err) and "keep-quantile" in str(err)
-                else:
-                    same_graph(got, want_lm)
-            else:  # the dense stage fell back to the best coverage: needs pairs above any radius
-                with pytest.raises(InputError, match="auto-coverage"):
-                    build_graph(sp, seg, local_minima=True)
-            for level in (0.005, max(q) / 2):  # fixed thresholds (quantiles of the matrix)
-                t = float(np.quantile(dense[~np.eye(seg.n, dtype=bool)], level))
-                try:
-                    fixed = build_graph(dense, seg, threshold=t)
-                except InputError as err:  # too low for a cycle: the same error from both
-                    with pytest.raises(InputError, match="cycle"):
-                        build_graph(sp, seg, threshold=t)
-                    assert "cycle" in str(err)
-                    continue
-                same_graph(build_graph(sp, seg, threshold=t), fixed)
+def test_real_datasets_same_graph_sparse_and_dense(name, metric, real_segments, tmp_path):
+    """Every real set, both metrics, the default configuration (root motion on): the dense
+    graph from the sparse stage's own radius."""
+    fig = check_sparse_is_dense(real_segments(name), tmp_path, metric)
+    print(f"\nSPARSE-VS-DENSE {name} {metric} {json.dumps(fig)}")

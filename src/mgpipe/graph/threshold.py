@@ -35,7 +35,6 @@ from .weights import scc_coverage
 __all__ = ["AUTO_CEILING", "AUTO_COVERAGE", "AUTO_DEGREE", "AUTO_QUANTILE", "auto_threshold"]
 
 
-
 def offdiagonal_sample(dist: Any) -> np.ndarray:
     """Sorted off-diagonal distances (all of them, or an evenly spaced row sample when huge)."""
     n = int(dist.shape[0])

@@ -126,7 +126,8 @@ def add_auto_options(parser: argparse.ArgumentParser, sparse: bool = False) -> N
         "--auto-degree",
         type=float,
         default=AUTO_DEGREE,
-        help=pre + "auto: the quantile is lowered so that segments get at most this many transitions "
+        help=pre
+        + "auto: the quantile is lowered so that segments get at most this many transitions "
         f"on average (default {AUTO_DEGREE:g}; 0: no cap; it matters from "
         f"{int(AUTO_DEGREE / AUTO_QUANTILE) + 1:,} segments)",
     )
