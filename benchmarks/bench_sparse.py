@@ -1,8 +1,10 @@
 """Sparse against dense distances: scaling table, the bounds' candidate ratios, the 1M database.
 
 Run: python benchmarks/bench_sparse.py DB_DIR [--sizes 30000,150000,600000,1000000] [--dense-rows R]
-     [--keep Q]  (the sparse stage's --keep-quantile, default that of mgpipe distances)
+     [--keep Q]  (the sparse stage's --keep-quantile; default none: the radius auto needs)
      python benchmarks/bench_sparse.py DB_DIR --bounds          (candidate ratios only)
+     python benchmarks/bench_sparse.py DB_DIR --crossover --sizes 30000,75000,150000,300000
+         (method auto's crossover: dense and sparse, distances + graph, in one process, ratios)
 
 DB_DIR holds databases made by ``benchmarks/make_database.py DB_DIR/f{frames} --frames F``
 (made here when missing): real walker clips resampled at 0.8–1.2×, L = 30, Nb = 10, so 30 000,
@@ -13,6 +15,11 @@ time; wall clock beside it, with the load average: the machine is shared). The d
 in full up to ``--dense-rows`` rows (default 2000) and beyond that on its first R rows, streamed
 to HDF5 like a full run (memory does not grow with the rows done), its time scaled by N/R. The
 sparse stage and the graph from its file always run in full.
+
+``--crossover``: for each size and metric, in this one process (same load, same warm caches),
+the dense stage in full and its graph, then the sparse stage and its graph (the sparse stage's own
+radius: what the graph's auto threshold needs), wall and CPU (process time, all threads) of each
+and the ratio sparse / dense; the two graphs' thresholds and transitions must agree.
 
 ``--bounds``: on a sample of rows (exact dense rows as truth), how many candidates each lower
 bound lets through per true pair at the radius (the 0.3 % and 1 % quantiles): whole-window
@@ -67,7 +74,8 @@ def child(args: list[str]) -> None:
             info = write_distances(out, seg, metric, shard=(1, shards), progress=False)
             info["rows_done"] = info["rows"][1] - info["rows"][0]
         else:
-            info = write_sparse(out, seg, metric, keep_quantile=float(keep), progress=False)
+            kq = float(keep) if float(keep) > 0 else None
+            info = write_sparse(out, seg, metric, keep_quantile=kq, progress=False)
         info["segments"] = n
     info["wall_s"] = time.perf_counter() - t
     info.update(_usage())
@@ -122,6 +130,49 @@ def table(db: Path, sizes: list[int], dense_rows: int, keep: float) -> None:
                 flush=True,
             )
             print(f"    sparse phases (s): {sp['seconds']}; graph: {gr}", flush=True)
+
+
+def crossover(db: Path, sizes: list[int]) -> None:
+    """Dense against sparse (distances + graph), in this process: where sparse starts to win."""
+    from mgpipe.graph.build import build_graph
+    from mgpipe.graph.distance import write_distances
+    from mgpipe.graph.distances_file import open_distances
+    from mgpipe.graph.segments import read_segments
+    from mgpipe.graph.sparse import write_sparse
+
+    print(
+        "| N | metric | dense s (CPU s) | sparse s (CPU s) | sparse/dense wall | sparse/dense CPU "
+        "| stored pairs/segment | candidates/segment | threshold | transitions | load |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    tmp = db / "bench_tmp"
+    tmp.mkdir(exist_ok=True)
+    for frames in sizes:
+        seg = read_segments(database(db, frames))
+        for metric in ("joint_angle", "pointcloud"):
+            got, info = {}, {}
+            for method in ("dense", "sparse"):
+                out = tmp / f"{method}.h5"
+                t, c = time.perf_counter(), time.process_time()
+                if method == "dense":
+                    write_distances(out, seg, metric, progress=False)
+                else:
+                    info = write_sparse(out, seg, metric, progress=False)
+                with open_distances(out) as df:
+                    g = build_graph(df.distances, seg)
+                got[method] = (time.perf_counter() - t, time.process_time() - c, g)
+                out.unlink()
+            (dw, dc, dg), (sw, sc, sg) = got["dense"], got["sparse"]
+            same = dg.summary["transitions"] == sg.summary["transitions"]
+            same = same and abs(dg.threshold - sg.threshold) <= 1e-9 * dg.threshold
+            print(
+                f"| {seg.n} | {metric} | {dw:.1f} ({dc:.1f}) | {sw:.1f} ({sc:.1f}) | "
+                f"{sw / dw:.2f} | {sc / dc:.2f} | {info['nnz'] / seg.n:.1f} | "
+                f"{info['candidates'] / seg.n:.1f} | {sg.threshold:.4g}"
+                f"{'' if same else ' (DIFFERS from dense)'} | {sg.summary['transitions']} | "
+                f"{os.getloadavg()[0]:.1f} |",
+                flush=True,
+            )
 
 
 def bounds(seg_path: Path, rows: int = 300) -> None:
@@ -197,20 +248,22 @@ def main(argv: list[str]) -> int:
         return 0
     import argparse
 
-    from mgpipe.graph.sparse import KEEP_QUANTILE
-
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("db", type=Path)
     ap.add_argument("--sizes", default="30000,150000,600000,1000000")
     ap.add_argument("--dense-rows", type=int, default=2000)
-    ap.add_argument("--keep", type=float, default=KEEP_QUANTILE, help="--keep-quantile")
+    ap.add_argument("--keep", type=float, default=0.0, help="--keep-quantile (0: none)")
     ap.add_argument("--bounds", action="store_true")
+    ap.add_argument("--crossover", action="store_true")
     args = ap.parse_args(argv)
     sizes = [int(x) for x in args.sizes.split(",")]
     if args.bounds:
         bounds(database(args.db, sizes[0]))
         return 0
     print(f"load average at start: {os.getloadavg()}")
+    if args.crossover:
+        crossover(args.db, sizes)
+        return 0
     table(args.db, sizes, args.dense_rows, args.keep)
     return 0
 
