@@ -309,8 +309,8 @@ def test_every_rule_kind_gives_a_stage_the_same_options(over: dict) -> None:
         "--frames=2400 --seed=3 --foot-cleanup=seams --transition=inertialize"
     )
     assert stage_options("distances", cfg) == (
-        "--metric=joint_angle --weights=lfemur=2,rfemur=2.5 --method=auto --keep-quantile=0.01"
-        " --keep-radius=4"
+        "--metric=joint_angle --weights=lfemur=2,rfemur=2.5 --method=auto --keep-radius=4"
+        " --auto-degree=10 --auto-ceiling=0.9"
     )
     assert stage_options("follow", cfg, {"path": "f8"}) == (
         "--frames=720 --horizon=3 --commit=1 --transition-cost=0.01 --tolerance=0.5"

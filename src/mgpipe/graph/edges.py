@@ -128,8 +128,8 @@ def check_radius(dist: SparseDistances, t: float) -> None:
             dist.path or None,
             None,
             f"expected a threshold ≤ the sparse distances' radius {dist.radius:.6g} (pairs "
-            "above it are not stored; rerun 'mgpipe distances' with a larger --keep-quantile or "
-            "--keep-radius, or --method dense)",
+            "above it are not stored; rerun 'mgpipe distances' with this graph's --auto-* options, "
+            "a larger --keep-quantile or --keep-radius, or --method dense)",
             f"found t={t:.6g}",
         )
 

@@ -114,8 +114,9 @@ class _CoverageProbe:
                 self.dist.path or None,
                 None,
                 f"expected the sparse distances' radius {self.dist.radius:.6g} to reach "
-                f"--auto-coverage {self.coverage:g} (rerun 'mgpipe distances' with a larger "
-                "--keep-quantile, or use --method dense, or lower --auto-coverage)",
+                f"--auto-coverage {self.coverage:g} (rerun 'mgpipe distances' with this graph's "
+                "--auto-* options or a larger --keep-quantile, or use --method dense, or lower "
+                "--auto-coverage)",
                 f"found a largest SCC of {c:.3f} of the nodes with every stored pair",
             )
         return c
