@@ -5,6 +5,8 @@ Run: python benchmarks/bench_sparse.py DB_DIR [--sizes 30000,150000,600000,10000
      python benchmarks/bench_sparse.py DB_DIR --bounds          (candidate ratios only)
      python benchmarks/bench_sparse.py DB_DIR --crossover --sizes 30000,75000,150000,300000
          (method auto's crossover: dense and sparse, distances + graph, in one process, ratios)
+     python benchmarks/bench_sparse.py DB_DIR --scaling --sizes 250000,1000000 [--metrics pointcloud]
+         (the sparse stage alone, each in a fresh process: wall, CPU, peak, pairs, exponents)
 
 DB_DIR holds databases made by ``benchmarks/make_database.py DB_DIR/f{frames} --frames F``
 (made here when missing): real walker clips resampled at 0.8–1.2×, L = 30, Nb = 10, so 30 000,
@@ -175,6 +177,37 @@ def crossover(db: Path, sizes: list[int]) -> None:
             )
 
 
+def scaling(db: Path, sizes: list[int], metrics: list[str]) -> None:
+    """The sparse stage and its graph alone, fresh processes: how the search grows with N."""
+    print(
+        "| N | metric | sparse s (CPU s) | peak GB | search s | stored pairs/segment | "
+        "candidates/segment | graph s | exponent (wall, CPU) vs the row above | load |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    tmp = db / "bench_tmp"
+    tmp.mkdir(exist_ok=True)
+    prev: dict[str, tuple[int, float, float]] = {}
+    for frames in sizes:
+        seg = database(db, frames)
+        for metric in metrics:
+            sp = run("sparse", str(seg), metric, str(tmp / "s.h5"), "0", "0")
+            gr = run("graph", str(seg), metric, str(tmp / "s.h5"), "0", "0")
+            n = sp["segments"]
+            ex = ""
+            if metric in prev:
+                n0, w0, c0 = prev[metric]
+                k = np.log(n / n0)
+                ex = f"{np.log(sp['wall_s'] / w0) / k:.2f}, {np.log(sp['cpu_s'] / c0) / k:.2f}"
+            prev[metric] = (n, sp["wall_s"], sp["cpu_s"])
+            print(
+                f"| {n} | {metric} | {sp['wall_s']:.0f} ({sp['cpu_s']:.0f}) | "
+                f"{sp['peak_gb']:.2f} | {sp['seconds']['search']:.0f} | {sp['nnz'] / n:.1f} | "
+                f"{sp['candidates'] / n:.1f} | {gr['wall_s']:.0f} | {ex} | "
+                f"{os.getloadavg()[0]:.1f} |",
+                flush=True,
+            )
+
+
 def bounds(seg_path: Path, rows: int = 300) -> None:
     """Candidates per true pair of each lower bound, on ``rows`` evenly spaced rows."""
     from mgpipe.graph.distances_file import sample_rows
@@ -255,6 +288,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--keep", type=float, default=0.0, help="--keep-quantile (0: none)")
     ap.add_argument("--bounds", action="store_true")
     ap.add_argument("--crossover", action="store_true")
+    ap.add_argument("--scaling", action="store_true")
+    ap.add_argument("--metrics", default="joint_angle,pointcloud", help="--scaling: metrics")
     args = ap.parse_args(argv)
     sizes = [int(x) for x in args.sizes.split(",")]
     if args.bounds:
@@ -263,6 +298,9 @@ def main(argv: list[str]) -> int:
     print(f"load average at start: {os.getloadavg()}")
     if args.crossover:
         crossover(args.db, sizes)
+        return 0
+    if args.scaling:
+        scaling(args.db, sizes, args.metrics.split(","))
         return 0
     table(args.db, sizes, args.dense_rows, args.keep)
     return 0
