@@ -5,7 +5,7 @@ Run: python benchmarks/bench_sparse.py DB_DIR [--sizes 30000,150000,600000,10000
      python benchmarks/bench_sparse.py DB_DIR --bounds          (candidate ratios only)
      python benchmarks/bench_sparse.py DB_DIR --crossover --sizes 30000,75000,150000,300000
          (method auto's crossover: dense and sparse, distances + graph, in one process, ratios)
-     python benchmarks/bench_sparse.py DB_DIR --scaling --sizes 250000,1000000 [--metrics pointcloud]
+     python benchmarks/bench_sparse.py DB_DIR --scaling --sizes 250000,1000000 [--metrics M,…]
          (the sparse stage alone, each in a fresh process: wall, CPU, peak, pairs, exponents)
 
 DB_DIR holds databases made by ``benchmarks/make_database.py DB_DIR/f{frames} --frames F``
