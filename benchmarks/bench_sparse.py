@@ -134,8 +134,10 @@ def table(db: Path, sizes: list[int], dense_rows: int, keep: float) -> None:
             print(f"    sparse phases (s): {sp['seconds']}; graph: {gr}", flush=True)
 
 
-def crossover(db: Path, sizes: list[int]) -> None:
-    """Dense against sparse (distances + graph), in this process: where sparse starts to win."""
+def crossover(db: Path, sizes: list[int], dense_rows: int) -> None:
+    """Dense against sparse (distances + graph), in this process: where sparse starts to win.
+    Above ``dense_rows`` segments the dense stage runs its first ~``dense_rows`` rows (a shard,
+    streamed like a full run) and its time is scaled by N / rows, without its graph."""
     from mgpipe.graph.build import build_graph
     from mgpipe.graph.distance import write_distances
     from mgpipe.graph.distances_file import open_distances
@@ -151,28 +153,36 @@ def crossover(db: Path, sizes: list[int]) -> None:
     tmp.mkdir(exist_ok=True)
     for frames in sizes:
         seg = read_segments(database(db, frames))
+        shards = -(-seg.n // dense_rows)
         for metric in ("joint_angle", "pointcloud"):
-            got, info = {}, {}
+            got, info, scale = {}, {}, 1.0
             for method in ("dense", "sparse"):
                 out = tmp / f"{method}.h5"
                 t, c = time.perf_counter(), time.process_time()
+                g = None
                 if method == "dense":
-                    write_distances(out, seg, metric, progress=False)
+                    d = write_distances(out, seg, metric, progress=False, shard=(1, shards))
+                    scale = seg.n / (d["rows"][1] - d["rows"][0])
                 else:
                     info = write_sparse(out, seg, metric, progress=False)
-                with open_distances(out) as df:
-                    g = build_graph(df.distances, seg)
-                got[method] = (time.perf_counter() - t, time.process_time() - c, g)
+                if scale == 1.0 or method == "sparse":
+                    with open_distances(out) as df:
+                        g = build_graph(df.distances, seg)
+                f = scale if method == "dense" else 1.0
+                got[method] = (f * (time.perf_counter() - t), f * (time.process_time() - c), g)
                 out.unlink()
             (dw, dc, dg), (sw, sc, sg) = got["dense"], got["sparse"]
-            same = dg.summary["transitions"] == sg.summary["transitions"]
-            same = same and abs(dg.threshold - sg.threshold) <= 1e-9 * dg.threshold
+            note = ""
+            if dg is not None:
+                same = dg.summary["transitions"] == sg.summary["transitions"]
+                same = same and abs(dg.threshold - sg.threshold) <= 1e-9 * dg.threshold
+                note = "" if same else " (DIFFERS from dense)"
+            ext = "" if scale == 1.0 else f" ×{scale:.1f} extrapolated"
             print(
-                f"| {seg.n} | {metric} | {dw:.1f} ({dc:.1f}) | {sw:.1f} ({sc:.1f}) | "
+                f"| {seg.n} | {metric} | {dw:.1f} ({dc:.1f}){ext} | {sw:.1f} ({sc:.1f}) | "
                 f"{sw / dw:.2f} | {sc / dc:.2f} | {info['nnz'] / seg.n:.1f} | "
-                f"{info['candidates'] / seg.n:.1f} | {sg.threshold:.4g}"
-                f"{'' if same else ' (DIFFERS from dense)'} | {sg.summary['transitions']} | "
-                f"{os.getloadavg()[0]:.1f} |",
+                f"{info['candidates'] / seg.n:.1f} | {sg.threshold:.4g}{note} | "
+                f"{sg.summary['transitions']} | {os.getloadavg()[0]:.1f} |",
                 flush=True,
             )
 
@@ -297,7 +307,7 @@ def main(argv: list[str]) -> int:
         return 0
     print(f"load average at start: {os.getloadavg()}")
     if args.crossover:
-        crossover(args.db, sizes)
+        crossover(args.db, sizes, args.dense_rows)
         return 0
     if args.scaling:
         scaling(args.db, sizes, args.metrics.split(","))
