@@ -196,6 +196,12 @@ def test_shards_merge_to_the_single_run(synthetic, tmp_path, capsys):
         assert merged.read_bytes() == full.read_bytes()  # "the file one job writes" (issue 23)
         assert main(["merge-distances", str(parts[0]), str(parts[2]), "-o", str(merged)]) == 2
         assert "shards 1…3 of 3" in capsys.readouterr().err
+        if method == "sparse":  # a shard for another graph's auto parameters is refused
+            other = tmp_path / "other.h5"
+            assert main([*base, "--shard", "2/3", "--auto-degree", "5", "-o", str(other)]) == 0
+            three = [str(parts[0]), str(other), str(parts[2])]
+            assert main(["merge-distances", *three, "-o", str(merged)]) == 2
+            assert "expected @auto_degree = 10.0" in capsys.readouterr().err
 
 
 def test_cli_graph_reads_either_form(synthetic, tmp_path):

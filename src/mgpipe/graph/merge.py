@@ -60,6 +60,11 @@ def merge_distances(parts: list[str | os.PathLike], out: str | os.PathLike) -> d
             f.close()
 
 
+def _shown(value: Any) -> str:
+    """An attribute as a message shows it: numpy scalars as their Python value."""
+    return repr(value.item() if isinstance(value, np.generic) else value)
+
+
 def _in_shard_order(parts: list, files: list[H5Input], heads: list[dict]) -> tuple[list, ...]:
     """The files checked to be shards 1…S of one run, each once, and sorted by shard."""
     first = files[0].attrs
@@ -70,8 +75,8 @@ def _in_shard_order(parts: list, files: list[H5Input], heads: list[dict]) -> tup
                 raise InputError(
                     p,
                     None,
-                    f"expected @{k} = {first.get(k)!r} like {parts[0]} (shards of one run)",
-                    f"found {f.attrs.get(k)!r}",
+                    f"expected @{k} = {_shown(first.get(k))} like {parts[0]} (shards of one run)",
+                    f"found {_shown(f.attrs.get(k))}",
                 )
     s = heads[0]["shards"]
     got = sorted(h["shard"] for h in heads)
