@@ -273,7 +273,9 @@ def check_sparse_is_dense(seg, tmp, metric: str, root_motion=None) -> dict:
         np.testing.assert_array_equal(
             np.stack([sp.rows(), sp.indices], 1), np.argwhere(dense <= sp.radius)
         )
-        np.testing.assert_allclose(sp.data, dense[sp.rows(), sp.indices], rtol=1e-12, atol=1e-12)
+        # the dense kernel's values, rounded per block shape (joint_angle's arccos near 1: up to
+        # 2·10⁻¹¹ relative on the CMU subjects)
+        np.testing.assert_allclose(sp.data, dense[sp.rows(), sp.indices], rtol=1e-10, atol=1e-12)
         want_lm = build_graph(dense, seg, local_minima=True)
         try:
             lm = build_graph(sp, seg, local_minima=True)

@@ -15,7 +15,7 @@ under the radius. Where the metric is a sum of shares that are metrics too
 (``Metric.pivot_shares``: joint_angle's bones), candidates must also pass the bound of the shares,
 which add up. End windows are grouped by the tree order of their own vectors, and each group is
 computed by the dense kernel (``DistancePlan.cross``) on the union of its remaining candidates:
-stored entries are the dense matrix's (equal to ~1e-12; BLAS rounds per shape).
+stored entries are the dense matrix's (equal to ~1e-11 relative; BLAS rounds per shape).
 
 The radius (``mgpipe.graph.sparse_radius``) follows the graph, not the pair count: it is the
 largest threshold the graph stage's auto rule can choose with the same ``auto_*`` parameters
