@@ -40,7 +40,7 @@ segment:
 distance:
   metric: joint_angle   # normalized: mean degrees per bone per frame (scale-free)
   weights: {}           # per-bone weights, e.g. {lfemur: 2, rfemur: 2}
-  method: auto          # dense N×N, or sparse (pairs under a radius; same graph); auto: sparse from N = 10000
+  method: auto          # dense N×N, or sparse (pairs under a radius; same graph); auto: sparse from N = 3000
   shards: 1             # jobs over the rows (each its own cluster job), merged by one more
   keep_quantile: null   # sparse: also keep pairs under this quantile (default: what graph's auto needs)
   keep_radius: null     # sparse: ... and under at least this distance (for a fixed threshold)

@@ -164,7 +164,7 @@ properties:
       method:
         description: >
           dense N×N matrix, sparse (every pair under a radius, found with a k-d tree; the graph
-          is the same), or auto (sparse from 10000 segments; docs/formats.md)
+          is the same), or auto (sparse from 3000 segments, where it is faster; docs/formats.md)
         enum: [auto, dense, sparse]
         default: auto
       shards:

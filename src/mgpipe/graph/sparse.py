@@ -62,7 +62,10 @@ from .threshold_cap import AUTO_CEILING, AUTO_COVERAGE, AUTO_DEGREE, AUTO_QUANTI
 __all__ = ["KEEP_QUANTILE", "write_sparse", "choose_method", "search"]
 PIVOTS = 16  # pivot windows of the k-d tree (measured in benchmarks/bench_sparse.py)
 SHARE_PIVOTS = 8  # of those, the pivots of the shares' bound (joint_angle: bones)
-AUTO_SPARSE_N = 10_000  # --method auto: sparse from this many segments (docs/formats.md)
+# --method auto: sparse from this many segments (docs/formats.md; benchmarks/bench_sparse.py
+# --crossover: sparse/dense CPU 0.74 joint_angle and 1.12 pointcloud at 2,489 segments, 0.22 and
+# 0.80 at 4,977; below 2,000 the quantile sample is every row, so sparse cannot win there)
+AUTO_SPARSE_N = 3_000
 _EXACT_ROWS = 8  # rows per exact block: a small union of candidates (measured)
 _GROUP_ROWS = 64  # end windows per exact block (grouped by the k-d tree's order)
 # Slack added to the search radius in feature units: rounding in the three distances of a bound
