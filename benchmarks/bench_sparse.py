@@ -1,8 +1,12 @@
 """Sparse against dense distances: scaling table, the bounds' candidate ratios, the 1M database.
 
 Run: python benchmarks/bench_sparse.py DB_DIR [--sizes 30000,150000,600000,1000000] [--dense-rows R]
-     [--keep Q]  (the sparse stage's --keep-quantile, default that of mgpipe distances)
+     [--keep Q]  (the sparse stage's --keep-quantile; default none: the radius auto needs)
      python benchmarks/bench_sparse.py DB_DIR --bounds          (candidate ratios only)
+     python benchmarks/bench_sparse.py DB_DIR --crossover --sizes 30000,75000,150000,300000
+         (method auto's crossover: dense and sparse, distances + graph, in one process, ratios)
+     python benchmarks/bench_sparse.py DB_DIR --scaling --sizes 250000,1000000 [--metrics M,…]
+         (the sparse stage alone, each in a fresh process: wall, CPU, peak, pairs, exponents)
 
 DB_DIR holds databases made by ``benchmarks/make_database.py DB_DIR/f{frames} --frames F``
 (made here when missing): real walker clips resampled at 0.8–1.2×, L = 30, Nb = 10, so 30 000,
@@ -13,6 +17,11 @@ time; wall clock beside it, with the load average: the machine is shared). The d
 in full up to ``--dense-rows`` rows (default 2000) and beyond that on its first R rows, streamed
 to HDF5 like a full run (memory does not grow with the rows done), its time scaled by N/R. The
 sparse stage and the graph from its file always run in full.
+
+``--crossover``: for each size and metric, in this one process (same load, same warm caches),
+the dense stage in full and its graph, then the sparse stage and its graph (the sparse stage's own
+radius: what the graph's auto threshold needs), wall and CPU (process time, all threads) of each
+and the ratio sparse / dense; the two graphs' thresholds and transitions must agree.
 
 ``--bounds``: on a sample of rows (exact dense rows as truth), how many candidates each lower
 bound lets through per true pair at the radius (the 0.3 % and 1 % quantiles): whole-window
@@ -67,7 +76,8 @@ def child(args: list[str]) -> None:
             info = write_distances(out, seg, metric, shard=(1, shards), progress=False)
             info["rows_done"] = info["rows"][1] - info["rows"][0]
         else:
-            info = write_sparse(out, seg, metric, keep_quantile=float(keep), progress=False)
+            kq = float(keep) if float(keep) > 0 else None
+            info = write_sparse(out, seg, metric, keep_quantile=kq, progress=False)
         info["segments"] = n
     info["wall_s"] = time.perf_counter() - t
     info.update(_usage())
@@ -122,6 +132,90 @@ def table(db: Path, sizes: list[int], dense_rows: int, keep: float) -> None:
                 flush=True,
             )
             print(f"    sparse phases (s): {sp['seconds']}; graph: {gr}", flush=True)
+
+
+def crossover(db: Path, sizes: list[int], dense_rows: int) -> None:
+    """Dense against sparse (distances + graph), in this process: where sparse starts to win.
+    Above ``dense_rows`` segments the dense stage runs its first ~``dense_rows`` rows (a shard,
+    streamed like a full run) and its time is scaled by N / rows, without its graph."""
+    from mgpipe.graph.build import build_graph
+    from mgpipe.graph.distance import write_distances
+    from mgpipe.graph.distances_file import open_distances
+    from mgpipe.graph.segments import read_segments
+    from mgpipe.graph.sparse import write_sparse
+
+    print(
+        "| N | metric | dense s (CPU s) | sparse s (CPU s) | sparse/dense wall | sparse/dense CPU "
+        "| stored pairs/segment | candidates/segment | threshold | transitions | load |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    tmp = db / "bench_tmp"
+    tmp.mkdir(exist_ok=True)
+    for frames in sizes:
+        seg = read_segments(database(db, frames))
+        shards = -(-seg.n // dense_rows)
+        for metric in ("joint_angle", "pointcloud"):
+            got, info, scale = {}, {}, 1.0
+            for method in ("dense", "sparse"):
+                out = tmp / f"{method}.h5"
+                t, c = time.perf_counter(), time.process_time()
+                g = None
+                if method == "dense":
+                    d = write_distances(out, seg, metric, progress=False, shard=(1, shards))
+                    scale = seg.n / (d["rows"][1] - d["rows"][0])
+                else:
+                    info = write_sparse(out, seg, metric, progress=False)
+                if scale == 1.0 or method == "sparse":
+                    with open_distances(out) as df:
+                        g = build_graph(df.distances, seg)
+                f = scale if method == "dense" else 1.0
+                got[method] = (f * (time.perf_counter() - t), f * (time.process_time() - c), g)
+                out.unlink()
+            (dw, dc, dg), (sw, sc, sg) = got["dense"], got["sparse"]
+            note = ""
+            if dg is not None:
+                same = dg.summary["transitions"] == sg.summary["transitions"]
+                same = same and abs(dg.threshold - sg.threshold) <= 1e-9 * dg.threshold
+                note = "" if same else " (DIFFERS from dense)"
+            ext = "" if scale == 1.0 else f" ×{scale:.1f} extrapolated"
+            print(
+                f"| {seg.n} | {metric} | {dw:.1f} ({dc:.1f}){ext} | {sw:.1f} ({sc:.1f}) | "
+                f"{sw / dw:.2f} | {sc / dc:.2f} | {info['nnz'] / seg.n:.1f} | "
+                f"{info['candidates'] / seg.n:.1f} | {sg.threshold:.4g}{note} | "
+                f"{sg.summary['transitions']} | {os.getloadavg()[0]:.1f} |",
+                flush=True,
+            )
+
+
+def scaling(db: Path, sizes: list[int], metrics: list[str]) -> None:
+    """The sparse stage and its graph alone, fresh processes: how the search grows with N."""
+    print(
+        "| N | metric | sparse s (CPU s) | peak GB | search s | stored pairs/segment | "
+        "candidates/segment | graph s | exponent (wall, CPU) vs the row above | load |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    tmp = db / "bench_tmp"
+    tmp.mkdir(exist_ok=True)
+    prev: dict[str, tuple[int, float, float]] = {}
+    for frames in sizes:
+        seg = database(db, frames)
+        for metric in metrics:
+            sp = run("sparse", str(seg), metric, str(tmp / "s.h5"), "0", "0")
+            gr = run("graph", str(seg), metric, str(tmp / "s.h5"), "0", "0")
+            n = sp["segments"]
+            ex = ""
+            if metric in prev:
+                n0, w0, c0 = prev[metric]
+                k = np.log(n / n0)
+                ex = f"{np.log(sp['wall_s'] / w0) / k:.2f}, {np.log(sp['cpu_s'] / c0) / k:.2f}"
+            prev[metric] = (n, sp["wall_s"], sp["cpu_s"])
+            print(
+                f"| {n} | {metric} | {sp['wall_s']:.0f} ({sp['cpu_s']:.0f}) | "
+                f"{sp['peak_gb']:.2f} | {sp['seconds']['search']:.0f} | {sp['nnz'] / n:.1f} | "
+                f"{sp['candidates'] / n:.1f} | {gr['wall_s']:.0f} | {ex} | "
+                f"{os.getloadavg()[0]:.1f} |",
+                flush=True,
+            )
 
 
 def bounds(seg_path: Path, rows: int = 300) -> None:
@@ -197,20 +291,27 @@ def main(argv: list[str]) -> int:
         return 0
     import argparse
 
-    from mgpipe.graph.sparse import KEEP_QUANTILE
-
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("db", type=Path)
     ap.add_argument("--sizes", default="30000,150000,600000,1000000")
     ap.add_argument("--dense-rows", type=int, default=2000)
-    ap.add_argument("--keep", type=float, default=KEEP_QUANTILE, help="--keep-quantile")
+    ap.add_argument("--keep", type=float, default=0.0, help="--keep-quantile (0: none)")
     ap.add_argument("--bounds", action="store_true")
+    ap.add_argument("--crossover", action="store_true")
+    ap.add_argument("--scaling", action="store_true")
+    ap.add_argument("--metrics", default="joint_angle,pointcloud", help="--scaling: metrics")
     args = ap.parse_args(argv)
     sizes = [int(x) for x in args.sizes.split(",")]
     if args.bounds:
         bounds(database(args.db, sizes[0]))
         return 0
     print(f"load average at start: {os.getloadavg()}")
+    if args.crossover:
+        crossover(args.db, sizes, args.dense_rows)
+        return 0
+    if args.scaling:
+        scaling(args.db, sizes, args.metrics.split(","))
+        return 0
     table(args.db, sizes, args.dense_rows, args.keep)
     return 0
 

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import json
+import time
 
 import h5py
 import numpy as np
 import pytest
-from conftest import DATA
+from conftest import real_sets
 from test_distance import segments_of, smooth_channels
 
 from mgpipe.cli.main import main
@@ -17,8 +18,7 @@ from mgpipe.graph.distance import compute_distances, write_distances
 from mgpipe.graph.distances_file import open_distances
 from mgpipe.graph.merge import merge_distances
 from mgpipe.graph.metrics import METRICS as REGISTRY
-from mgpipe.graph.segments import write_segments
-from mgpipe.graph.sparse import choose_method, sample_quantile, write_sparse
+from mgpipe.graph.sparse import choose_method, write_sparse
 from mgpipe.io.graphml import read_graph
 
 METRICS = tuple(REGISTRY)  # every registered metric must give the dense stage's pairs
@@ -50,19 +50,33 @@ def sparse_file(tmp, seg, metric, **kw):
     return out
 
 
+def dense_cap(dense: np.ndarray, seg, ceiling: float = 0.9) -> float:
+    """The largest threshold auto can choose, from the dense matrix itself (every row is the
+    sample below 4·10⁶ values): max(q0.003 lowered to 10/(N−1), natural-successor q``ceiling``)."""
+    n = seg.n
+    nxt = seg.natural_next()
+    ok = nxt >= 0
+    t_q = np.quantile(dense[~np.eye(n, dtype=bool)], min(0.003, 10 / (n - 1)))
+    return max(float(t_q), float(np.quantile(dense[ok, nxt[ok]], ceiling)))
+
+
 @pytest.mark.parametrize("metric", METRICS)
-def test_stores_every_pair_under_the_radius(synthetic, metric):
+@pytest.mark.parametrize("keep", [0.05, None])
+def test_stores_every_pair_under_the_radius(synthetic, metric, keep):
     tmp, seg = synthetic
     dense = compute_distances(seg, metric).distances
-    with open_distances(sparse_file(tmp, seg, metric, keep_quantile=0.05, pivots=6)) as df:
+    with open_distances(sparse_file(tmp, seg, metric, keep_quantile=keep, pivots=6)) as df:
         sp = df.distances
         assert df.layout == "csr" and sp.shape == dense.shape
         off = ~np.eye(seg.n, dtype=bool)
-        assert sp.radius == pytest.approx(np.quantile(dense[off], 0.05), rel=1e-12)
+        cap = dense_cap(dense, seg)
+        assert sp.attrs["cap"] == pytest.approx(cap, rel=1e-12)
+        want_r = cap if keep is None else max(cap, np.quantile(dense[off], keep))
+        assert sp.radius == pytest.approx(want_r, rel=1e-12)
+        assert sp.attrs["rounds"] == 1 and sp.attrs["keep_quantile"] == (keep or 0)
         want = np.argwhere(dense <= sp.radius)
         got = np.stack([sp.rows(), sp.indices], axis=1)
         np.testing.assert_array_equal(got, want)  # the same pairs, none missed, none extra
-        assert 0.04 * seg.n**2 < sp.nnz < 0.07 * seg.n**2
         np.testing.assert_allclose(sp.data, dense[sp.rows(), sp.indices], rtol=1e-12, atol=1e-12)
         nxt = seg.natural_next()
         ok = nxt >= 0
@@ -73,6 +87,7 @@ def test_stores_every_pair_under_the_radius(synthetic, metric):
 
 
 @pytest.mark.parametrize("metric", METRICS)
+@pytest.mark.parametrize("keep", [0.2, None])
 @pytest.mark.parametrize(
     "opts",
     [
@@ -84,28 +99,65 @@ def test_stores_every_pair_under_the_radius(synthetic, metric):
         {"threshold": "q0.02", "local_minima": True, "self_edges": True},
     ],
 )
-def test_graph_from_sparse_equals_graph_from_dense(synthetic, metric, opts):
+def test_graph_from_sparse_equals_graph_from_dense(synthetic, metric, keep, opts):
+    """With a wide radius, and with the default one (what auto needs): the dense graph, or
+    (local minima, which may need pairs above the cap) the error naming the radius."""
     tmp, seg = synthetic
     dense = compute_distances(seg, metric).distances
     opts = dict(opts)
     if str(opts["threshold"]).startswith("q"):
+        if keep is None:
+            pytest.skip("a fixed threshold needs --keep-quantile or --keep-radius")
         off = ~np.eye(seg.n, dtype=bool)
         opts["threshold"] = float(np.quantile(dense[off], float(opts["threshold"][1:])))
     want = build_graph(dense, seg, **opts)
-    with open_distances(sparse_file(tmp, seg, metric, keep_quantile=0.2)) as df:
-        got = build_graph(df.distances, seg, **opts)
+    with open_distances(sparse_file(tmp, seg, metric, keep_quantile=keep)) as df:
+        if keep is None and opts.get("local_minima"):
+            try:
+                got = build_graph(df.distances, seg, **opts)
+            except InputError as err:
+                assert "radius" in str(err)
+                return
+        else:
+            got = build_graph(df.distances, seg, **opts)
     same_graph(got, want)
     assert want.summary["transitions"] > 0
 
 
+@pytest.mark.parametrize("metric", METRICS)
+def test_no_ceiling_widens_until_the_graph_covers(synthetic, tmp_path, metric):
+    """auto_ceiling 0: the unsharded stage widens along the graph's levels until covered and
+    gives the dense graph; a sharded run keeps the 0.01 quantile (the graph then asks)."""
+    tmp, seg = synthetic
+    dense = compute_distances(seg, metric).distances
+    want = build_graph(dense, seg, auto_ceiling=0)
+    out = tmp_path / "wide.h5"
+    info = write_sparse(out, seg, metric, auto_ceiling=0)
+    assert info["rounds"] > 1  # these random walks need ~7 % for 90 % coverage
+    with open_distances(out) as df:
+        sp = df.distances
+        assert sp.radius >= want.threshold and np.isnan(sp.attrs["cap"])
+        np.testing.assert_array_equal(
+            np.stack([sp.rows(), sp.indices], 1), np.argwhere(dense <= sp.radius)
+        )
+        same_graph(build_graph(sp, seg, auto_ceiling=0), want)
+    part = tmp_path / "part.h5"
+    write_sparse(part, seg, metric, auto_ceiling=0, shard=(1, 2))
+    with h5py.File(part) as h5:
+        off = ~np.eye(seg.n, dtype=bool)
+        assert h5.attrs["radius"] == pytest.approx(np.quantile(dense[off], 0.01), rel=1e-12)
+
+
 def test_radius_too_small_is_an_error(synthetic):
     tmp, seg = synthetic
-    with open_distances(sparse_file(tmp, seg, "pointcloud", keep_quantile=0.001)) as df:
+    # a file for a graph whose auto never passes natural-successor q0.01, read by a graph that
+    # asks more (a threshold above the radius; no ceiling and full coverage)
+    with open_distances(sparse_file(tmp, seg, "pointcloud", auto_ceiling=0.01)) as df:
         r = df.distances.radius
         with pytest.raises(InputError, match="radius"):
             build_graph(df.distances, seg, threshold=2 * r)
-        with pytest.raises(InputError, match="auto-coverage"):
-            build_graph(df.distances, seg, threshold="auto", auto_coverage=1.0)
+        with pytest.raises(InputError, match="auto-coverage"):  # no ceiling: above the radius
+            build_graph(df.distances, seg, threshold="auto", auto_coverage=1.0, auto_ceiling=0)
         build_graph(df.distances, seg, threshold=r)  # at the radius itself: every pair is there
 
 
@@ -144,6 +196,12 @@ def test_shards_merge_to_the_single_run(synthetic, tmp_path, capsys):
         assert merged.read_bytes() == full.read_bytes()  # "the file one job writes" (issue 23)
         assert main(["merge-distances", str(parts[0]), str(parts[2]), "-o", str(merged)]) == 2
         assert "shards 1…3 of 3" in capsys.readouterr().err
+        if method == "sparse":  # a shard for another graph's auto parameters is refused
+            other = tmp_path / "other.h5"
+            assert main([*base, "--shard", "2/3", "--auto-degree", "5", "-o", str(other)]) == 0
+            three = [str(parts[0]), str(other), str(parts[2])]
+            assert main(["merge-distances", *three, "-o", str(merged)]) == 2
+            assert "expected @auto_degree = 10.0" in capsys.readouterr().err
 
 
 def test_cli_graph_reads_either_form(synthetic, tmp_path):
@@ -151,8 +209,8 @@ def test_cli_graph_reads_either_form(synthetic, tmp_path):
     graphs, sums = {}, {}
     for method in ("dense", "sparse"):
         d = tmp_path / f"{method}.h5"
-        keep = ["--keep-quantile", "0.1"]  # these random walks need 7% for 90% coverage
-        assert main(["distances", str(seg.path), "--method", method, *keep, "-o", str(d)]) == 0
+        # the defaults: these random walks need 7 % for 90 % coverage, the radius follows
+        assert main(["distances", str(seg.path), "--method", method, "-o", str(d)]) == 0
         g = tmp_path / f"{method}.graphml"
         assert main(["graph", str(d), str(seg.path), "-o", str(g)]) == 0
         graphs[method] = read_graph(g)
@@ -192,78 +250,71 @@ def test_method_choice_and_bad_options(synthetic, tmp_path, capsys):
 # ---- the embedded walk and every shared dataset small enough for the dense stage ---------------
 
 
-def real_sets() -> list[str]:
-    sets = ["walk", "walker_fwd3", "walker_back_side"]
-    cmu = DATA / "cmu_multi_subject"
-    if cmu.exists():
-        sets += [f"cmu_multi_subject/{p.name}" for p in sorted(cmu.iterdir()) if p.is_dir()]
-    return sets
-
-
-@pytest.fixture(scope="session")
-def real_segments(tmp_path_factory, converted):
-    made = {}
-
-    def get(name: str):
-        if name not in made:
-            tmp = tmp_path_factory.mktemp(name.replace("/", "_"))
-            made[name] = write_segments(tmp / "segments.h5", converted(name), 30, 10)
-        return made[name]
-
-    return get
+def check_sparse_is_dense(seg, tmp, metric: str, root_motion=None) -> dict:
+    """The default configuration (sparse radius as the stage chooses it, graph defaults) gives the
+    dense stage's graph; --local-minima the same graph or the error naming the radius; no ceiling
+    (widened radius) the dense graph too. Returns figures for the report."""
+    dense_file = tmp / f"dense_{metric}.h5"
+    t0 = time.perf_counter()
+    write_distances(dense_file, seg, metric, root_motion=root_motion)
+    with open_distances(dense_file) as df:
+        dense = df.distances[()]
+    want = build_graph(dense, seg)
+    t_dense = time.perf_counter() - t0
+    sp_file = tmp / f"sparse_{metric}.h5"
+    t0 = time.perf_counter()
+    info = write_sparse(sp_file, seg, metric, root_motion=root_motion)
+    with open_distances(sp_file) as df:
+        sp = df.distances
+        got = build_graph(sp, seg)
+        t_sparse = time.perf_counter() - t0
+        same_graph(got, want)
+        assert sp.radius == pytest.approx(dense_cap(dense, seg), rel=1e-12)
+        np.testing.assert_array_equal(
+            np.stack([sp.rows(), sp.indices], 1), np.argwhere(dense <= sp.radius)
+        )
+        # the dense kernel's values, rounded per block shape (joint_angle's arccos near 1: up to
+        # 2·10⁻¹¹ relative on the CMU subjects)
+        np.testing.assert_allclose(sp.data, dense[sp.rows(), sp.indices], rtol=1e-10, atol=1e-12)
+        want_lm = build_graph(dense, seg, local_minima=True)
+        try:
+            lm = build_graph(sp, seg, local_minima=True)
+        except InputError as err:  # pairs above the cap decide: the dense stage's alone know
+            assert "radius" in str(err) and "auto-coverage" in str(err), err
+            lm = "error"
+        else:
+            same_graph(lm, want_lm)
+        t = sp.radius / 2  # a fixed threshold under the radius
+        try:
+            fixed = build_graph(dense, seg, threshold=t)
+        except InputError as err:  # too low for a cycle: the same error from both
+            assert "cycle" in str(err)
+            with pytest.raises(InputError, match="cycle"):
+                build_graph(sp, seg, threshold=t)
+        else:
+            same_graph(build_graph(sp, seg, threshold=t), fixed)
+    wide = tmp / f"wide_{metric}.h5"
+    rounds = write_sparse(wide, seg, metric, root_motion=root_motion, auto_ceiling=0)["rounds"]
+    with open_distances(wide) as df:
+        same_graph(
+            build_graph(df.distances, seg, auto_ceiling=0), build_graph(dense, seg, auto_ceiling=0)
+        )
+    return {
+        "n": seg.n,
+        "nnz": info["nnz"],
+        "candidates_per_segment": info["candidates"] / seg.n,
+        "dense_s": t_dense,
+        "sparse_s": t_sparse,
+        "local_minima": "same" if lm != "error" else "error",
+        "no_ceiling_rounds": rounds,
+    }
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("metric", METRICS)
 @pytest.mark.parametrize("name", real_sets())
-def test_real_datasets_same_graph_sparse_and_dense(name, real_segments, tmp_path):
-    """Both metrics, auto threshold (with and without --local-minima) and a fixed one."""
-    seg = real_segments(name)
-    for metric in METRICS:
-        dense_file = tmp_path / f"dense_{metric}.h5"
-        write_distances(dense_file, seg, metric)
-        with open_distances(dense_file) as df:
-            dense = df.distances[()]
-        want = build_graph(dense, seg)
-        want_lm = build_graph(dense, seg, local_minima=True)
-        # a radius that covers the auto thresholds the dense stage chose (heterogeneous CMU
-        # subjects need high quantiles to reach 90% coverage, local minima more)
-        q = [want.summary["threshold_quantile"]]
-        if want_lm.summary["auto_coverage_reached"]:
-            q.append(want_lm.summary["threshold_quantile"])
-        keep = min(1.0, max(0.01, max(q) + 0.01))
-        sp_file = tmp_path / f"sparse_{metric}.h5"
-        write_sparse(sp_file, seg, metric, keep_quantile=keep)
-        with open_distances(sp_file) as df:
-            sp = df.distances
-            assert sp.radius == pytest.approx(
-                sample_quantile(dense, np.arange(seg.n), keep), rel=1e-12
-            )
-            np.testing.assert_array_equal(
-                np.stack([sp.rows(), sp.indices], 1), np.argwhere(dense <= sp.radius)
-            )
-            same_graph(build_graph(sp, seg), want)
-            if want_lm.summary["auto_coverage_reached"]:
-                same_graph(build_graph(sp, seg, local_minima=True), want_lm)
-            elif want_lm.summary["ceiling_bound"]:
-                # the dense stage stopped at the ceiling because more coverage lies above it:
-                # the sparse stage sees that when its stored pairs show it, else it asks for a
-                # larger radius; never another graph
-                try:
-                    got = build_graph(sp, seg, local_minima=True)
-                except InputError as err:
-                    assert "auto-coverage" in str(err) and "keep-quantile" in str(err)
-                else:
-                    same_graph(got, want_lm)
-            else:  # the dense stage fell back to the best coverage: needs pairs above any radius
-                with pytest.raises(InputError, match="auto-coverage"):
-                    build_graph(sp, seg, local_minima=True)
-            for level in (0.005, max(q) / 2):  # fixed thresholds (quantiles of the matrix)
-                t = float(np.quantile(dense[~np.eye(seg.n, dtype=bool)], level))
-                try:
-                    fixed = build_graph(dense, seg, threshold=t)
-                except InputError as err:  # too low for a cycle: the same error from both
-                    with pytest.raises(InputError, match="cycle"):
-                        build_graph(sp, seg, threshold=t)
-                    assert "cycle" in str(err)
-                    continue
-                same_graph(build_graph(sp, seg, threshold=t), fixed)
+def test_real_datasets_same_graph_sparse_and_dense(name, metric, real_segments, tmp_path):
+    """Every real set, both metrics, the default configuration (root motion on): the dense
+    graph from the sparse stage's own radius."""
+    fig = check_sparse_is_dense(real_segments(name), tmp_path, metric)
+    print(f"\nSPARSE-VS-DENSE {name} {metric} {json.dumps(fig)}")

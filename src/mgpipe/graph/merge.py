@@ -26,7 +26,8 @@ from .sparse_layout import read_entries, write_arrays
 # Attributes every shard of one run shares (and the sparse stage's parameters, when sparse).
 _SAME = ("format", "layout", "metric", "units", "blend", "length", "segments")
 _SAME += ("segments_fingerprint", "weights", "root_motion")
-_SAME_SPARSE = ("radius", "keep_quantile", "keep_radius", "pivots")
+_SAME_SPARSE = ("radius", "cap", "keep_quantile", "keep_radius", "pivots", "rounds")
+_SAME_SPARSE += ("auto_quantile", "auto_degree", "auto_ceiling", "auto_coverage")
 # Attributes of one shard's run only: summed (csr) or rewritten for the whole.
 _PER_SHARD = ("candidates", "bound_passed", "row_start", "row_stop")
 
@@ -59,6 +60,11 @@ def merge_distances(parts: list[str | os.PathLike], out: str | os.PathLike) -> d
             f.close()
 
 
+def _shown(value: Any) -> str:
+    """An attribute as a message shows it: numpy scalars as their Python value."""
+    return repr(value.item() if isinstance(value, np.generic) else value)
+
+
 def _in_shard_order(parts: list, files: list[H5Input], heads: list[dict]) -> tuple[list, ...]:
     """The files checked to be shards 1…S of one run, each once, and sorted by shard."""
     first = files[0].attrs
@@ -69,8 +75,8 @@ def _in_shard_order(parts: list, files: list[H5Input], heads: list[dict]) -> tup
                 raise InputError(
                     p,
                     None,
-                    f"expected @{k} = {first.get(k)!r} like {parts[0]} (shards of one run)",
-                    f"found {f.attrs.get(k)!r}",
+                    f"expected @{k} = {_shown(first.get(k))} like {parts[0]} (shards of one run)",
+                    f"found {_shown(f.attrs.get(k))}",
                 )
     s = heads[0]["shards"]
     got = sorted(h["shard"] for h in heads)
