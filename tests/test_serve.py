@@ -290,8 +290,22 @@ def start_serve(w, out: Path) -> tuple[subprocess.Popen, str]:
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
     )
     line = proc.stdout.readline()
-    assert "steer at http://127.0.0.1:" in line, (line, proc.poll())
+    if "steer at http://127.0.0.1:" not in line:
+        proc.kill()
+        proc.communicate()
+        raise AssertionError((line, proc.returncode))
     return proc, line.split("steer at ")[1].split()[0]
+
+
+def stop(proc: subprocess.Popen) -> None:
+    """Ctrl-C, and a kill if it has not stopped within 20 s (no server outlives its test)."""
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise
 
 
 def _port_free(port: int) -> bool:
@@ -388,8 +402,7 @@ def test_keys_in_a_browser_steer_the_character(walk16, tmp_path):
             st, served = state(), request(url + "stats")[1]
             assert st["errors"] == 0 and b.errors() == [], (st, b.errors())
     finally:
-        proc.send_signal(signal.SIGINT)
-        proc.communicate(timeout=20)
+        stop(proc)
     assert proc.returncode in (0, 130)
     n = check_seams(walk16, out, tmp_path / "steered.path.tsv")
     seg = walk16["seg"]
