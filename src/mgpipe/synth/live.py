@@ -24,6 +24,7 @@ from .assembly import CHUNK_FRAMES, FrameBuffer, Frames, Synthesis, transition_m
 from .follow import Level, walk_of
 from .footskate import StreamCleanup, cleanup_bounds, cleanup_params, segment_labels
 from .steer import STEER_PARAMS, Command, Steering
+from .synthesis import cleaned_frames
 from .walk import MAX_FRAMES
 from .walkgraph import WalkGraph
 from .writer import write_outputs
@@ -110,17 +111,7 @@ class LiveMotion:
                 raw.n,
             )
             pushed = self.stream.push(raw.root_translation, raw.local_rotations, raw.blended, lab)
-            out = [
-                Frames(
-                    c.start,
-                    c.root_translation,
-                    c.local_rotations,
-                    c.blended,
-                    c.changed,
-                    c.max_change_deg,
-                )
-                for c in pushed
-            ]
+            out = [cleaned_frames(c) for c in pushed]
         self.parts.extend(out)
         self.final += sum(f.n for f in out)
         return out

@@ -81,6 +81,13 @@ def clean_synthesis(
     return dataclasses.replace(synth, root_translation=t, local_rotations=q, cleanup=report)
 
 
+def cleaned_frames(c) -> Frames:
+    """A chunk the stream cleanup handed out, as output frames."""
+    return Frames(
+        c.start, c.root_translation, c.local_rotations, c.blended, c.changed, c.max_change_deg
+    )
+
+
 def cleaned_chunks(
     chunks: Iterable[Frames],
     segments: Segments,
@@ -107,14 +114,7 @@ def cleaned_chunks(
 
     def out(cleaned) -> Iterator[Frames]:
         for c in cleaned:
-            yield Frames(
-                c.start,
-                c.root_translation,
-                c.local_rotations,
-                c.blended,
-                c.changed,
-                c.max_change_deg,
-            )
+            yield cleaned_frames(c)
 
     for chunk in chunks:
         while len(steps) > 1 and steps[0].output_stop.max() < chunk.start:
